@@ -1,0 +1,1 @@
+"""Bringup of the COMAN graph: the coman command, launch files, scenarios, reports."""

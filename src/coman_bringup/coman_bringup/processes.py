@@ -1,0 +1,117 @@
+"""Start the graph's nodes as separate processes, watch them, stop them by PID (SIGTERM, then SIGKILL)."""
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from coman_bringup.env import config_file, graph_env
+
+# executable name -> module run with `python -m` (the same entry points as the console scripts)
+EXECUTABLES = {
+    "sim_bridge_node": "coman_sim_bridge.sim_bridge_node",
+    "impedance_node": "coman_impedance.impedance_node",
+    "wbc_node": "coman_wbc.wbc_node",
+    "teleop_node": "coman_bringup.teleop_node",
+}
+
+
+def node_argv(executable: str, params_files=(), params: dict | None = None, name: str | None = None) -> list[str]:
+    argv = [sys.executable, "-m", EXECUTABLES[executable], "--ros-args"]
+    if name:
+        argv += ["-r", f"__node:={name}"]
+    for f in params_files:
+        argv += ["--params-file", str(config_file(f) if not os.path.isabs(str(f)) else f)]
+    for k, v in (params or {}).items():
+        if isinstance(v, bool):
+            v = "true" if v else "false"
+        argv += ["-p", f"{k}:={v}"]
+    return argv
+
+
+@dataclass
+class NodeProcess:
+    name: str
+    argv: list[str]
+    env: dict
+    log_path: Path
+    proc: subprocess.Popen | None = None
+    started_at: float = 0.0
+    _log: object = field(default=None, repr=False)
+
+    def start(self) -> "NodeProcess":
+        self.log_path.parent.mkdir(parents=True, exist_ok=True)
+        self._log = open(self.log_path, "ab")
+        self.started_at = time.monotonic()
+        # own session: a Ctrl-C in the terminal reaches the coman command, which then stops each child itself
+        self.proc = subprocess.Popen(self.argv, env=self.env, stdout=self._log, stderr=subprocess.STDOUT,
+                                     start_new_session=True)
+        return self
+
+    @property
+    def pid(self) -> int | None:
+        return self.proc.pid if self.proc else None
+
+    def alive(self) -> bool:
+        return self.proc is not None and self.proc.poll() is None
+
+    def kill(self) -> None:
+        """SIGKILL: the fault the graph must survive."""
+        if self.alive():
+            self.proc.send_signal(signal.SIGKILL)
+            self.proc.wait()
+
+    def stop(self, timeout: float = 5.0) -> int | None:
+        if self.proc is None:
+            return None
+        if self.alive():
+            self.proc.send_signal(signal.SIGTERM)
+            try:
+                self.proc.wait(timeout)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+        if self._log:
+            self._log.close()
+            self._log = None
+        return self.proc.returncode
+
+
+class Graph:
+    """A set of node processes sharing one ROS_DOMAIN_ID and log directory."""
+
+    def __init__(self, domain_id: int, run_dir: Path):
+        self.domain_id = domain_id
+        self.run_dir = Path(run_dir)
+        self.env = graph_env(domain_id, self.run_dir / "ros_logs")
+        self.nodes: dict[str, NodeProcess] = {}
+
+    def add(self, name: str, executable: str, params_files=(), params=None) -> NodeProcess:
+        node = NodeProcess(name, node_argv(executable, params_files, params, name=name), self.env,
+                           self.run_dir / "logs" / f"{name}.log")
+        self.nodes[name] = node
+        return node.start()
+
+    def restart(self, name: str) -> NodeProcess:
+        old = self.nodes[name]
+        old.stop()
+        node = NodeProcess(name, old.argv, self.env, old.log_path)
+        self.nodes[name] = node
+        return node.start()
+
+    def status(self) -> dict[str, bool]:
+        return {n: p.alive() for n, p in self.nodes.items()}
+
+    def stop_all(self) -> None:
+        for node in reversed(list(self.nodes.values())):
+            node.stop()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.stop_all()

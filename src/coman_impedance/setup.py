@@ -1,0 +1,26 @@
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = "coman_impedance"
+
+setup(
+    name=package_name,
+    version="0.1.0",
+    packages=find_packages(exclude=["test"]),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+    ],
+    install_requires=["setuptools", "numpy", 'pin'],
+    zip_safe=False,
+    maintainer="COMAN WBC developers",
+    maintainer_email="coman-wbc@example.org",
+    description="Decentralized joint impedance, one process per limb: tau = Kq (q_d - q) - Kd qdot + g(q).",
+    license="BSD-3-Clause",
+    entry_points={
+        "console_scripts": [
+            'impedance_node = coman_impedance.impedance_node:main',
+        ],
+    },
+)

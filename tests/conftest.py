@@ -1,0 +1,58 @@
+"""Shared fixtures. Tests of the math call the libraries directly; tests of nodes start real processes.
+
+Each graph test gets its own ROS_DOMAIN_ID (no crosstalk between tests or pytest-xdist workers) and its own
+run directory with the node logs, which are printed when a test fails.
+"""
+from __future__ import annotations
+
+import itertools
+import os
+
+import pytest
+
+from coman_bringup.env import apply_to_this_process
+from coman_bringup.processes import Graph
+
+_WORKER = os.environ.get("PYTEST_XDIST_WORKER", "gw0")
+_WORKER_INDEX = int(_WORKER[2:]) if _WORKER.startswith("gw") and _WORKER[2:].isdigit() else 0
+# domains 1..100, split between up to 4 workers (25 ids each, reused cyclically)
+_DOMAINS = itertools.cycle(range(1 + 25 * (_WORKER_INDEX % 4), 26 + 25 * (_WORKER_INDEX % 4)))
+
+
+@pytest.fixture
+def domain_id() -> int:
+    return next(_DOMAINS)
+
+
+@pytest.fixture
+def graph(domain_id, tmp_path, request):
+    """A Graph of node processes in a fresh domain; this test process joins the same domain."""
+    apply_to_this_process(domain_id, tmp_path / "ros_logs")
+    g = Graph(domain_id, tmp_path)
+    yield g
+    g.stop_all()
+    if getattr(request.node, "rep_call_failed", False):
+        for node in g.nodes.values():
+            if node.log_path.exists():
+                print(f"----- {node.name} log -----\n{node.log_path.read_text()[-4000:]}")
+
+
+@pytest.hookimpl(wrapper=True, tryfirst=True)
+def pytest_runtest_makereport(item, call):
+    rep = yield
+    if rep.when == "call":
+        item.rep_call_failed = rep.failed
+    return rep
+
+
+@pytest.fixture
+def ros_node(graph):
+    """An rclpy node in the test process (for publishing inputs and observing outputs)."""
+    import rclpy
+
+    context = rclpy.context.Context()
+    rclpy.init(context=context, domain_id=graph.domain_id)
+    node = rclpy.create_node("test_probe", context=context)
+    yield node
+    node.destroy_node()
+    rclpy.shutdown(context=context)
