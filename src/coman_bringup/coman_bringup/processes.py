@@ -20,8 +20,11 @@ EXECUTABLES = {
 }
 
 
-def node_argv(executable: str, params_files=(), params: dict | None = None, name: str | None = None) -> list[str]:
+def node_argv(executable: str, params_files=(), params: dict | None = None, name: str | None = None,
+              namespace: str | None = None) -> list[str]:
     argv = [sys.executable, "-m", EXECUTABLES[executable], "--ros-args"]
+    if namespace:
+        argv += ["-r", f"__ns:={namespace}"]
     if name:
         argv += ["-r", f"__node:={name}"]
     for f in params_files:
@@ -90,11 +93,20 @@ class Graph:
         self.env = graph_env(domain_id, self.run_dir / "ros_logs")
         self.nodes: dict[str, NodeProcess] = {}
 
-    def add(self, name: str, executable: str, params_files=(), params=None) -> NodeProcess:
-        node = NodeProcess(name, node_argv(executable, params_files, params, name=name), self.env,
-                           self.run_dir / "logs" / f"{name}.log")
+    def add(self, name: str, executable: str, params_files=(), params=None, namespace=None,
+            node_name=None) -> NodeProcess:
+        """Start `executable` as process `name` (node name `node_name` or `name`, in `namespace`)."""
+        argv = node_argv(executable, params_files, params, name=node_name or name, namespace=namespace)
+        node = NodeProcess(name, argv, self.env, self.run_dir / "logs" / f"{name}.log")
         self.nodes[name] = node
         return node.start()
+
+    def add_sim_bridge(self, params=None, params_files=("sim_bridge.yaml",)) -> NodeProcess:
+        return self.add("sim_bridge", "sim_bridge_node", params_files, params)
+
+    def add_impedance(self, limb: str, params=None, params_files=("impedance.yaml",)) -> NodeProcess:
+        return self.add(f"impedance_{limb}", "impedance_node", params_files, {"limb": limb, **(params or {})},
+                        namespace="/impedance", node_name=limb)
 
     def restart(self, name: str) -> NodeProcess:
         old = self.nodes[name]
