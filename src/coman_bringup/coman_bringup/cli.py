@@ -1,0 +1,137 @@
+"""The `coman` command: start the graph, run the headless demo, report.
+
+  coman up     [--mode realtime|lockstep] [--no-ik] [--viewer]   start the graph, show who is alive, Ctrl-C stops
+  coman demo   [--duration S] [--out DIR]                         headless scenario, summary.json + plots
+
+Every node runs in its own process with the graph environment of coman_bringup.env.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import random
+import signal
+import sys
+import time
+from datetime import datetime
+from pathlib import Path
+
+from coman_description import LIMBS
+
+
+def _run_dir(out: str | None, tag: str) -> Path:
+    base = Path(out) if out else Path.cwd() / "out"
+    path = base / f"{datetime.now():%Y%m%d-%H%M%S}-{tag}"
+    path.mkdir(parents=True, exist_ok=True)
+    return path
+
+
+def start_robot(graph, mode: str, bridge_params: dict | None = None):
+    """The bridge and the five impedance processes (the robot, without the IK)."""
+    graph.add_sim_bridge({"mode": mode, **(bridge_params or {})})
+    for limb in LIMBS:
+        graph.add_impedance(limb)
+
+
+def _stop_on_signals():
+    stop = {"flag": False}
+
+    def handler(signum, frame):
+        stop["flag"] = True
+
+    signal.signal(signal.SIGINT, handler)
+    signal.signal(signal.SIGTERM, handler)
+    return stop
+
+
+def cmd_up(args) -> int:
+    from coman_bringup.processes import Graph
+
+    domain = int(args.domain if args.domain is not None else os.environ.get("ROS_DOMAIN_ID", 0))
+    run_dir = _run_dir(args.out, "up")
+    stop = _stop_on_signals()
+    with Graph(domain, run_dir) as graph:
+        start_robot(graph, args.mode, {"viewer": args.viewer})
+        print(f"coman up: domain {domain}, logs in {run_dir / 'logs'}  (Ctrl-C stops everything)")
+        last = None
+        while not stop["flag"]:
+            status = graph.status()
+            if status != last:
+                print("  " + "  ".join(f"{n}:{'up' if ok else 'DOWN'}" for n, ok in status.items()), flush=True)
+                last = status
+            if not status["sim_bridge"]:
+                print("coman up: the bridge has stopped; stopping the graph")
+                break
+            time.sleep(0.5)
+        print("coman up: stopping ...")
+    print("coman up: all processes stopped")
+    return 0
+
+
+def cmd_demo(args) -> int:
+    from coman_bringup.env import apply_to_this_process
+    from coman_bringup.processes import Graph
+    from coman_bringup.recorder import Recorder
+    from coman_bringup.report import plot_stand, stand_summary, write_summary
+
+    domain = args.domain if args.domain is not None else random.randint(30, 90)
+    run_dir = _run_dir(args.out, "demo")
+    apply_to_this_process(domain, run_dir / "ros_logs")
+    stop = _stop_on_signals()
+    print(f"coman demo: headless, lockstep, {args.duration:.1f} s of simulated standing; domain {domain}; "
+          f"output {run_dir}")
+    with Graph(domain, run_dir) as graph:
+        rec = Recorder(domain)
+        try:
+            start_robot(graph, "lockstep")
+            if not rec.wait_for(lambda: rec.latest_joint_stamp > 0.0, timeout_s=60.0):
+                print("coman demo: the simulation did not start (are all limbs up?); see the logs in",
+                      run_dir / "logs")
+                return 1
+            wall_start = time.monotonic()
+            next_report = 1.0
+            while rec.latest_joint_stamp < args.duration and not stop["flag"]:
+                dead = [n for n, ok in graph.status().items() if not ok]
+                if dead:
+                    print(f"coman demo: process(es) died: {', '.join(dead)}; see {run_dir / 'logs'}")
+                    break
+                if rec.latest_joint_stamp >= next_report:
+                    elapsed = time.monotonic() - wall_start
+                    print(f"  t = {rec.latest_joint_stamp:5.1f} s sim, {elapsed:5.1f} s wall", flush=True)
+                    next_report += 1.0
+                time.sleep(0.05)
+            wall = time.monotonic() - wall_start
+        finally:
+            graph.stop_all()
+            rec.close()
+    summary = stand_summary(rec, wall, {"run_dir": str(run_dir), "domain_id": domain})
+    write_summary(run_dir, summary)
+    plots = plot_stand(rec, run_dir)
+    print("coman demo: summary")
+    for k, v in summary.items():
+        print(f"  {k:24s} {v}")
+    print("  plots: " + ", ".join(p.name for p in plots))
+    return 0 if summary.get("fell") is False else 1
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="coman", description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = parser.add_subparsers(dest="command", required=True)
+    up = sub.add_parser("up", help="start the bridge and the impedance nodes; Ctrl-C stops them")
+    up.add_argument("--mode", choices=("realtime", "lockstep"), default="realtime")
+    up.add_argument("--viewer", action="store_true", help="open the MuJoCo viewer (needs a desktop)")
+    up.add_argument("--domain", type=int, default=None, help="ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID or 0)")
+    up.add_argument("--out", default=None, help="where run folders go (default ./out)")
+    up.set_defaults(func=cmd_up)
+    demo = sub.add_parser("demo", help="headless demo scenario with summary and plots")
+    demo.add_argument("--duration", type=float, default=10.0, help="simulated seconds")
+    demo.add_argument("--domain", type=int, default=None, help="ROS_DOMAIN_ID (default: a random free-ish id)")
+    demo.add_argument("--out", default=None, help="where run folders go (default ./out)")
+    demo.set_defaults(func=cmd_demo)
+    args = parser.parse_args(argv)
+    return args.func(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
