@@ -1,0 +1,144 @@
+"""Online trajectory generation for task references (ruckig), so that no reference can make the robot jump.
+
+A new target pose (or a velocity command) is not handed to the IK as is: the reference the task tracks moves
+towards it within velocity, acceleration and jerk limits, from its current position and velocity, like
+CartesI/O's Reflexxes-based interpolation. Orientation is handled as a rotation vector relative to an anchor
+orientation (the filtered orientation when the target was set), which is exact at the anchor and keeps the
+geodesic to the target.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+from ruckig import ControlInterface, InputParameter, OutputParameter, Result, Ruckig
+
+
+class _Axes:
+    """ruckig for n axes with the same limits per group; position or velocity control."""
+
+    def __init__(self, n: int, dt: float, vmax, amax, jmax):
+        self.otg = Ruckig(n, dt)
+        self.inp = InputParameter(n)
+        self.out = OutputParameter(n)
+        self.inp.max_velocity = list(vmax)
+        self.inp.max_acceleration = list(amax)
+        self.inp.max_jerk = list(jmax)
+        self.n = n
+        self.done = True
+
+    def reset(self, position) -> None:
+        self.inp.current_position = list(position)
+        self.inp.current_velocity = [0.0] * self.n
+        self.inp.current_acceleration = [0.0] * self.n
+        self.inp.target_position = list(position)
+        self.inp.target_velocity = [0.0] * self.n
+        self.inp.control_interface = ControlInterface.Position
+        self.done = True
+
+    def rebase(self, position) -> None:
+        """Same motion state, positions expressed in a new origin (after re-anchoring the orientation)."""
+        self.inp.current_position = list(position)
+
+    def target_position(self, position) -> None:
+        self.inp.control_interface = ControlInterface.Position
+        self.inp.target_position = list(position)
+        self.inp.target_velocity = [0.0] * self.n
+        self.done = False
+
+    def target_velocity(self, velocity) -> None:
+        self.inp.control_interface = ControlInterface.Velocity
+        self.inp.target_velocity = list(velocity)
+        self.done = False
+
+    def step(self) -> tuple[list, list]:
+        if self.done:
+            return self.inp.current_position, self.inp.current_velocity
+        result = self.otg.update(self.inp, self.out)
+        if result not in (Result.Working, Result.Finished):
+            raise RuntimeError(f"trajectory generation failed: {result}")
+        self.out.pass_to_input(self.inp)
+        if result == Result.Finished and (self.inp.control_interface == ControlInterface.Position
+                                          or not any(self.inp.target_velocity)):
+            self.done = True
+        return self.inp.current_position, self.inp.current_velocity
+
+
+class PoseReferenceFilter:
+    """Filtered SE3 reference: `set_target(pose)` or `set_velocity(twist)`, then `step()` once per IK tick."""
+
+    def __init__(self, dt: float, max_linear_velocity: float, max_linear_acceleration: float,
+                 max_angular_velocity: float, max_angular_acceleration: float, jerk_per_acceleration: float = 10.0):
+        lin = [max_linear_velocity] * 3, [max_linear_acceleration] * 3
+        ang = [max_angular_velocity] * 3, [max_angular_acceleration] * 3
+        self._lin = _Axes(3, dt, lin[0], lin[1], [jerk_per_acceleration * a for a in lin[1]])
+        self._ang = _Axes(3, dt, ang[0], ang[1], [jerk_per_acceleration * a for a in ang[1]])
+        self._anchor = np.eye(3)
+        self.pose = pin.SE3.Identity()
+        self.twist = np.zeros(6)  # [v, w] in the world frame
+
+    def reset(self, pose: pin.SE3) -> None:
+        self._anchor = pose.rotation.copy()
+        self._lin.reset(pose.translation)
+        self._ang.reset(np.zeros(3))
+        self.pose = pose.copy()
+        self.twist[:] = 0.0
+
+    def _reanchor(self) -> None:
+        """Make the current orientation the anchor (rotation vector 0), keeping the angular motion state."""
+        self._anchor = self.pose.rotation.copy()
+        self._ang.rebase(np.zeros(3))
+
+    def set_target(self, pose: pin.SE3) -> None:
+        self._reanchor()
+        self._lin.target_position(pose.translation)
+        self._ang.target_position(pin.log3(self._anchor.T @ pose.rotation))
+
+    def set_velocity(self, linear_world, angular_world) -> None:
+        """Track a velocity (world frame) within the acceleration limits; zero stops smoothly."""
+        self._reanchor()
+        self._lin.target_velocity(linear_world)
+        self._ang.target_velocity(self._anchor.T @ np.asarray(angular_world, dtype=float))
+
+    @property
+    def moving(self) -> bool:
+        return not (self._lin.done and self._ang.done)
+
+    def step(self) -> pin.SE3:
+        p, v = self._lin.step()
+        r, w = self._ang.step()
+        self.pose.translation = np.asarray(p)
+        self.pose.rotation = self._anchor @ pin.exp3(np.asarray(r))
+        self.twist[:3] = v
+        self.twist[3:] = self._anchor @ np.asarray(w)
+        return self.pose
+
+
+class PointReferenceFilter:
+    """Filtered 3-D point reference (the CoM)."""
+
+    def __init__(self, dt: float, max_velocity: float, max_acceleration: float, jerk_per_acceleration: float = 10.0):
+        self._axes = _Axes(3, dt, [max_velocity] * 3, [max_acceleration] * 3,
+                           [jerk_per_acceleration * max_acceleration] * 3)
+        self.position = np.zeros(3)
+        self.velocity = np.zeros(3)
+
+    def reset(self, position) -> None:
+        self._axes.reset(position)
+        self.position[:] = position
+        self.velocity[:] = 0.0
+
+    def set_target(self, position) -> None:
+        self._axes.target_position(position)
+
+    def set_velocity(self, velocity) -> None:
+        self._axes.target_velocity(velocity)
+
+    @property
+    def moving(self) -> bool:
+        return not self._axes.done
+
+    def step(self) -> np.ndarray:
+        p, v = self._axes.step()
+        self.position[:] = p
+        self.velocity[:] = v
+        return self.position
