@@ -1,0 +1,95 @@
+"""Stance-foot contacts and generic linear constraints.
+
+Contact: for every frame in contact, J_frame qdot = e with 6 rows (the foot neither slides nor rotates). With
+`gain` = 0 (default) e = 0: the paper's anchored stance foot. With gain > 0 the placement stored when the
+contact was set is tracked, e = -(gain/dt) [p - p_c; log3(R R_c^T)], which removes the second-order drift of
+integrating q_d open loop (keep it small: the right-hand side must stay reachable within the bounds).
+Double support: `Contact(["l_sole", "r_sole"])`; single support: `set_frames(["l_sole"])` (a structural
+change: the solver re-sizes its QPs once).
+"""
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from .base import EqualityConstraint, InequalityConstraint
+
+
+class Contact(EqualityConstraint):
+    type_name = "contact"
+
+    def __init__(self, frames=("l_sole", "r_sole"), name: str = "contacts", gain: float = 0.0):
+        super().__init__(name)
+        self.frames = tuple(frames)
+        self.gain = float(gain)
+        self._placements: dict[str, pin.SE3] = {}
+
+    def _bind(self, model):
+        self._ids = model.require(frames=self.frames)
+
+    def set_frames(self, frames) -> None:
+        """Set the frames in contact (their current placements become the contact placements at the next
+        update)."""
+        self.frames = tuple(frames)
+        self._placements = {k: v for k, v in self._placements.items() if k in self.frames}
+        if self.model is not None:
+            self._ids = self.model.require(frames=self.frames)
+
+    def reset_placements(self) -> None:
+        self._placements.clear()
+
+    @property
+    def rows(self) -> int:
+        return 6 * len(self.frames)
+
+    def update(self, state, dt, E, e):
+        for k, (name, fid) in enumerate(zip(self.frames, self._ids)):
+            E[6 * k:6 * k + 6] = state.jacobian(fid)
+            oMf = state.placement(fid)
+            ref = self._placements.get(name)
+            if ref is None:
+                ref = self._placements[name] = oMf.copy()
+            if self.gain > 0.0:
+                k_dt = -self.gain / dt
+                e[6 * k:6 * k + 3] = k_dt * (oMf.translation - ref.translation)
+                e[6 * k + 3:6 * k + 6] = k_dt * pin.log3(oMf.rotation @ ref.rotation.T)
+            else:
+                e[6 * k:6 * k + 6] = 0.0
+
+    def parameters(self):
+        return {"type": self.type_name, "frames": list(self.frames), "gain": self.gain}
+
+
+class LinearConstraint(InequalityConstraint):
+    """Generic l <= C qdot <= u (C: rows x nv in pinocchio's v order), set by the user with `set`. Keep 0
+    inside [l, u] for the cycle to stay feasible by construction (otherwise a level may fail, and the cycle
+    returns qdot = 0)."""
+
+    type_name = "linear"
+
+    def __init__(self, name: str, C=None, lower=None, upper=None):
+        super().__init__(name)
+        self.C = np.zeros((0, 0))
+        self.lower = np.zeros(0)
+        self.upper = np.zeros(0)
+        if C is not None:
+            self.set(C, lower, upper)
+
+    def set(self, C, lower=None, upper=None):
+        C = np.atleast_2d(np.asarray(C, dtype=float))
+        n = C.shape[0]
+        self.C = C
+        self.lower = np.full(n, -np.inf) if lower is None else np.broadcast_to(np.asarray(lower, float), (n,)).copy()
+        self.upper = np.full(n, np.inf) if upper is None else np.broadcast_to(np.asarray(upper, float), (n,)).copy()
+
+    @property
+    def rows(self) -> int:
+        return self.C.shape[0]
+
+    def update(self, state, dt, C, lower, upper):
+        C[:] = self.C
+        lower[:] = self.lower
+        upper[:] = self.upper
+
+    def parameters(self):
+        return {"type": self.type_name, "rows": self.rows}

@@ -1,0 +1,282 @@
+"""The hierarchical solver (paper eq. 2-6): a cascade of QPs, one per level, each built once and warm-started.
+
+Level i (0-based) with active tasks k, weights w_k, solves
+
+    qdot_i* = argmin  sum_k w_k ||A_k qdot - b_k||^2 + mu ||qdot||^2
+              s.t.    lb_i <= qdot <= ub_i                          (joint limits, velocity limits alpha_i, base)
+                      E qdot = e                                    (contacts, every level)
+                      cl <= C qdot <= cu                            (generic rows, every level)
+                      |Abar_j qdot - Abar_j qdot_j*| <= tol   j < i (optimality of the levels above)
+
+with Abar_j = [sqrt(w_k) A_k]_k the level's weighted rows. The last equality constraint of the paper,
+A_j qdot = A_j qdot_j*, is relaxed into a band of half-width `hierarchy_tolerance` (in the units of
+sqrt(w) b: m/s or rad/s for a unit weight), so stacked rank-deficient or conflicting rows never make a level
+infeasible: qdot_j* itself satisfies every constraint of level i (its bounds are looser, alpha_i >= alpha_j),
+hence lies strictly inside the band. Rows with zero weight are zero in Abar and constrain nothing.
+mu (`regularization`) is absolute, in (rad/s)^-2 per unit task cost: the same for every back-end, since it is in
+H and the back-ends add nothing (DAQP's proximal term off). Bounds and contacts contain qdot = 0 by
+construction (see constraints), so every level is feasible in exact arithmetic; a level that still fails is
+retried once cold, and if it fails again the cycle returns qdot = 0 (`on_failure="zero"`, default) or the
+solution of the last level that succeeded (`on_failure="last_level"`), and says so in the status.
+The final qdot is checked against the last level's bounds and the contacts and clipped into the bounds.
+
+No allocation per tick where avoidable: every level's Abar, bbar, H, g, bounds and constraint rows are
+preallocated per structure (the set of active tasks and the row counts of the constraints) and the QPs are
+re-created only when that structure changes.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from .backends import make_backend
+from .constraints.base import BoundConstraint, EqualityConstraint, InequalityConstraint
+from .stack import Stack
+
+
+@dataclass
+class SolverSettings:
+    backend: str = "daqp"               # "daqp" | "proxsuite" | "qpsolvers:<solver>"
+    regularization: float = 1e-6        # mu, (rad/s)^-2 (per unit of weighted task cost)
+    hierarchy_tolerance: float = 1e-6   # half-width of the optimality band, task units (m/s, rad/s)
+    max_iter: int = 1000
+    primal_tolerance: float = 1e-9      # daqp primal feasibility tolerance
+    eps_abs: float = 1e-9               # proxsuite absolute tolerance
+    check_tolerance: float = 1e-6       # final check of bounds and contacts (rad/s, m/s)
+    on_failure: str = "zero"            # "zero" | "last_level"
+
+
+@dataclass
+class LevelStatus:
+    index: int
+    tasks: tuple
+    rows: int
+    ok: bool = True
+    status: str = "skipped"
+    iterations: int = 0
+    time: float = 0.0
+    residual: float = 0.0         # ||Abar_i qdot_i* - bbar_i|| at its own solve
+    final_residual: float = 0.0   # ||Abar_i qdot - bbar_i|| for the qdot returned
+    retried: bool = False
+
+
+@dataclass
+class CycleStatus:
+    ok: bool = True
+    message: str = ""
+    levels: list = field(default_factory=list)
+    t_model: float = 0.0
+    t_assembly: float = 0.0
+    t_qp: float = 0.0
+    t_total: float = 0.0
+    zeroed: bool = False
+
+
+class _Level:
+    """Preallocated data of one level for one structure."""
+
+    def __init__(self, index, entries, nv, n_eq, n_gen, n_band, settings):
+        self.index = index
+        self.entries = entries  # [(task, entry)] entry = [task, weight] of the Stack (weight read each tick)
+        self.slices = []
+        r = 0
+        for t, _ in entries:
+            self.slices.append(slice(r, r + t.dim))
+            r += t.dim
+        self.m = r
+        self.Abar = np.zeros((r, nv))
+        self.bbar = np.zeros(r)
+        self.H = np.zeros((nv, nv))
+        self.g = np.zeros(nv)
+        self.lb = np.zeros(nv)
+        self.ub = np.zeros(nv)
+        self.n_in = n_gen + n_band
+        self.C = np.zeros((self.n_in, nv))
+        self.cl = np.zeros(self.n_in)
+        self.cu = np.zeros(self.n_in)
+        self.x = np.zeros(nv)
+        self.c = np.zeros(r)  # Abar x*
+        self.res = np.zeros(r)
+        self.backend = make_backend(settings.backend, nv, n_eq, self.n_in, settings) if r else None
+        self.status = LevelStatus(index, tuple(t.name for t, _ in entries), r)
+
+
+class HierarchicalSolver:
+    def __init__(self, stack: Stack, model, settings: SolverSettings | None = None):
+        self.stack = stack.bind(model)
+        self.model = model
+        self.settings = settings or SolverSettings()
+        if self.settings.on_failure not in ("zero", "last_level"):
+            raise ValueError("on_failure is 'zero' or 'last_level'")
+        self.nv = model.nv
+        cs = self.stack.constraints
+        self.bounds_static = [c for c in cs if isinstance(c, BoundConstraint) and not c.level_dependent]
+        self.bounds_level = [c for c in cs if isinstance(c, BoundConstraint) and c.level_dependent]
+        self.equalities = [c for c in cs if isinstance(c, EqualityConstraint)]
+        self.inequalities = [c for c in cs if isinstance(c, InequalityConstraint)]
+        self._signature = None
+        self._lb0 = np.zeros(self.nv)
+        self._ub0 = np.zeros(self.nv)
+        self.qdot = np.zeros(self.nv)
+        self.status = CycleStatus()
+        self.rebuilds = 0
+
+    # ------------------------------------------------------------------ structure
+    def _current_signature(self):
+        return (tuple(tuple((t.name, t.dim) for t in lv.tasks if t.active) for lv in self.stack.levels),
+                tuple(c.rows for c in self.equalities), tuple(c.rows for c in self.inequalities))
+
+    def _build(self, sig):
+        nv, s = self.nv, self.settings
+        self.n_eq = sum(sig[1])
+        self.n_gen = sum(sig[2])
+        self.E = np.zeros((self.n_eq, nv))
+        self.e = np.zeros(self.n_eq)
+        self.Cg = np.zeros((self.n_gen, nv))
+        self.lg = np.zeros(self.n_gen)
+        self.ug = np.zeros(self.n_gen)
+        self.levels = []
+        n_band = 0
+        for i, lv in enumerate(self.stack.levels):
+            entries = [(t, e) for t, e in zip(lv.tasks, lv.entries) if t.active]
+            level = _Level(i, entries, nv, self.n_eq, self.n_gen, n_band, s)
+            self.levels.append(level)
+            n_band += level.m
+        self._signature = sig
+        self.rebuilds += 1
+
+    def reset(self):
+        """Forget the warm starts (the next cycle starts cold)."""
+        for lv in getattr(self, "levels", []):
+            if lv.backend is not None:
+                lv.backend.reset()
+
+    # ------------------------------------------------------------------ one cycle
+    def solve(self, state, dt: float) -> np.ndarray:
+        """qdot (pinocchio v order) for the tick's state; the status of the cycle is in `self.status`."""
+        t0 = time.perf_counter()
+        sig = self._current_signature()
+        if sig != self._signature:
+            self._build(sig)
+        nv, s = self.nv, self.settings
+        levels, n_levels = self.levels, len(self.levels)
+        status = CycleStatus()
+        # tasks
+        for lv in levels:
+            for t, _ in lv.entries:
+                t.update(state, dt)
+        # shared rows: contacts, generic constraints
+        r = 0
+        for c in self.equalities:
+            c.update(state, dt, self.E[r:r + c.rows], self.e[r:r + c.rows])
+            r += c.rows
+        r = 0
+        for c in self.inequalities:
+            c.update(state, dt, self.Cg[r:r + c.rows], self.lg[r:r + c.rows], self.ug[r:r + c.rows])
+            r += c.rows
+        # level-independent bounds
+        lb0, ub0 = self._lb0, self._ub0
+        lb0.fill(-np.inf)
+        ub0.fill(np.inf)
+        for c in self.bounds_static:
+            c.apply(state, dt, 0, n_levels, lb0, ub0)
+        mu = s.regularization
+        diag = slice(None, None, nv + 1)
+        for lv in levels:
+            np.copyto(lv.lb, lb0)
+            np.copyto(lv.ub, ub0)
+            for c in self.bounds_level:
+                c.apply(state, dt, lv.index, n_levels, lv.lb, lv.ub)
+            if lv.m == 0:
+                continue
+            for (t, entry), sl in zip(lv.entries, lv.slices):
+                sw = np.sqrt(entry[1])
+                np.multiply(t.A, sw, out=lv.Abar[sl])
+                np.multiply(t.b, sw, out=lv.bbar[sl])
+            np.dot(lv.Abar.T, lv.Abar, out=lv.H)
+            lv.H.flat[diag] += mu
+            np.dot(lv.Abar.T, lv.bbar, out=lv.g)
+            np.negative(lv.g, out=lv.g)
+            if self.n_gen:
+                lv.C[:self.n_gen] = self.Cg
+                lv.cl[:self.n_gen] = self.lg
+                lv.cu[:self.n_gen] = self.ug
+        if levels and not (np.all(np.isfinite(levels[-1].lb)) and np.all(np.isfinite(levels[-1].ub))):
+            bad = np.flatnonzero(~(np.isfinite(levels[-1].lb) & np.isfinite(levels[-1].ub)))
+            raise ValueError(f"variables {bad.tolist()} of qdot are unbounded: add JointLimits and "
+                             "VelocityLimits (which also bounds the floating base) to the stack")
+        t1 = time.perf_counter()
+        status.t_assembly = t1 - t0
+        # the cascade
+        x = np.zeros(nv)  # solution so far (qdot = 0 before any level)
+        tol = s.hierarchy_tolerance
+        solved_levels = []
+        failed = None
+        for lv in levels:
+            st = lv.status
+            st.ok, st.retried, st.iterations, st.time = True, False, 0, 0.0
+            if lv.m == 0:
+                st.status, st.residual = "skipped", 0.0
+                np.copyto(lv.x, x)
+                continue
+            # optimality bands of the levels above
+            r = self.n_gen
+            for up in solved_levels:
+                lv.C[r:r + up.m] = up.Abar
+                np.subtract(up.c, tol, out=lv.cl[r:r + up.m])
+                np.add(up.c, tol, out=lv.cu[r:r + up.m])
+                r += up.m
+            ts = time.perf_counter()
+            res = lv.backend.solve(lv.H, lv.g, lv.lb, lv.ub, self.E, self.e, lv.C, lv.cl, lv.cu)
+            if not res.ok:
+                st.retried = True
+                lv.backend.reset()
+                res = lv.backend.solve(lv.H, lv.g, lv.lb, lv.ub, self.E, self.e, lv.C, lv.cl, lv.cu)
+            st.time = time.perf_counter() - ts
+            st.iterations, st.status, st.ok = res.iterations, res.status, res.ok
+            if not res.ok:
+                failed = lv
+                break
+            np.copyto(lv.x, res.x)
+            np.copyto(x, res.x)
+            np.dot(lv.Abar, x, out=lv.c)
+            np.subtract(lv.c, lv.bbar, out=lv.res)
+            st.residual = float(np.linalg.norm(lv.res))
+            solved_levels.append(lv)
+        t2 = time.perf_counter()
+        status.t_qp = t2 - t1
+        # the result
+        if failed is not None:
+            status.ok = False
+            names = "+".join(failed.status.tasks)
+            if s.on_failure == "zero" or not solved_levels:
+                x[:] = 0.0
+                status.zeroed = True
+                status.message = f"level {failed.index + 1} ({names}) failed: {failed.status.status}; qdot = 0"
+            else:
+                status.message = (f"level {failed.index + 1} ({names}) failed: {failed.status.status}; "
+                                  f"qdot of level {solved_levels[-1].index + 1}")
+        if levels and not status.zeroed:
+            lb, ub = levels[-1].lb, levels[-1].ub
+            viol = max(float(np.max(lb - x)), float(np.max(x - ub)), 0.0)
+            if self.n_eq:
+                viol = max(viol, float(np.max(np.abs(self.E @ x - self.e))))
+            if not np.all(np.isfinite(x)) or viol > s.check_tolerance:
+                status.ok = False
+                status.zeroed = True
+                status.message = f"solution violates bounds/contacts by {viol:.3g}; qdot = 0"
+                x[:] = 0.0
+            else:
+                np.clip(x, lb, ub, out=x)
+        for lv in levels:
+            if lv.m:
+                np.dot(lv.Abar, x, out=lv.res)
+                lv.res -= lv.bbar
+                lv.status.final_residual = float(np.linalg.norm(lv.res))
+        status.levels = [replace(lv.status) for lv in levels]
+        status.t_total = time.perf_counter() - t0
+        np.copyto(self.qdot, x)
+        self.status = status
+        return self.qdot
