@@ -13,7 +13,8 @@ parameters only affect its iterations):
   solve after init segfaults in proxsuite 0.8).
 - "qpsolvers:<solver>" (e.g. qpsolvers:proxqp, qpsolvers:daqp): a cold qpsolvers.solve_problem every tick, for
   cross-checks (C rows become G = [C; -C], only the finite sides).
-`reset()` forgets the warm start (the next solve starts cold).
+`reset()` forgets the warm start (the next solve starts cold); `solve_from(x0, ...)` is a cold solve started at
+a feasible point (the retry path of the solver).
 """
 from __future__ import annotations
 
@@ -44,6 +45,11 @@ class Backend:
 
     def solve(self, H, g, lb, ub, E, e, C, cl, cu) -> QPResult:  # pragma: no cover - interface
         raise NotImplementedError
+
+    def solve_from(self, x0, H, g, lb, ub, E, e, C, cl, cu) -> QPResult:
+        """A cold solve started at x0 (a feasible point: the solution of the level above)."""
+        self.reset()
+        return self.solve(H, g, lb, ub, E, e, C, cl, cu)
 
 
 class DaqpBackend(Backend):
@@ -79,6 +85,18 @@ class DaqpBackend(Backend):
         np.clip(ub, -INF, INF, out=self.bu[:n])
         np.clip(lb, -INF, INF, out=self.bl[:n])
 
+    def solve_from(self, x0, H, g, lb, ub, E, e, C, cl, cu):
+        """A cold one-shot solve whose initial working set is read off a feasible point x0 (the solution of
+        the level above): DAQP's `primal_start`, which gets through heavily degenerate vertices (many
+        saturated bounds plus the optimality band) where the warm-started model may report infeasibility."""
+        self._fill(lb, ub, E, e, C, cl, cu)
+        s = self.settings
+        x, _, flag, info = self._daqp.solve(H, g, self.A, self.bu, self.bl, self.sense, primal_start=x0,
+                                            eps_prox=0.0, iter_limit=s.max_iter, primal_tol=s.primal_tolerance)
+        self.model = None
+        ok = flag in (1, 2) and np.all(np.isfinite(x))
+        return QPResult(x, bool(ok), int(info["iterations"]), self.EXIT.get(flag, str(flag)))
+
     def solve(self, H, g, lb, ub, E, e, C, cl, cu):
         self._fill(lb, ub, E, e, C, cl, cu)
         s = self.settings
@@ -92,7 +110,7 @@ class DaqpBackend(Backend):
         else:
             self.model.update(H=H, f=g, A=self.A, bupper=self.bu, blower=self.bl)
         x, _, flag, info = self.model.solve()
-        ok = flag >= 1 and np.all(np.isfinite(x))
+        ok = flag in (1, 2) and np.all(np.isfinite(x))
         if not ok:
             self.model = None  # next solve starts from scratch
         return QPResult(x, bool(ok), int(info["iterations"]), self.EXIT.get(flag, str(flag)))
@@ -119,8 +137,7 @@ class ProxsuiteBackend(Backend):
         self.qp = None
         self._solved_once = False
 
-    def solve(self, H, g, lb, ub, E, e, C, cl, cu):
-        px, s = self._px, self.settings
+    def _copy(self, lb, ub, E, e, C, cl, cu):
         big = 1e20
         np.clip(lb, -big, big, out=self.lb)
         np.clip(ub, -big, big, out=self.ub)
@@ -131,13 +148,23 @@ class ProxsuiteBackend(Backend):
             self.C[:] = C
             np.clip(cl, -big, big, out=self.cl)
             np.clip(cu, -big, big, out=self.cu)
-        args = (H, g, self.E if self.n_eq else None, self.e if self.n_eq else None,
+
+    def _args(self, H, g):
+        return (H, g, self.E if self.n_eq else None, self.e if self.n_eq else None,
                 self.C if self.n_in else None, self.cl if self.n_in else None, self.cu if self.n_in else None,
                 self.lb, self.ub)
+
+    def solve(self, H, g, lb, ub, E, e, C, cl, cu):
+        px, s = self._px, self.settings
+        self._copy(lb, ub, E, e, C, cl, cu)
+        args = self._args(H, g)
         if self.qp is None:
             qp = px.dense.QP(self.n, self.n_eq, self.n_in, True)
             qp.settings.eps_abs = s.eps_abs
             qp.settings.eps_rel = 0.0
+            # the default infeasibility threshold (1e-4) fires on thin feasible sets such as the optimality
+            # bands of the hierarchy (the 'spurious infeasible' of the notes): detect only true infeasibility
+            qp.settings.eps_primal_inf = s.eps_primal_inf
             qp.settings.max_iter = s.max_iter
             qp.settings.verbose = False
             qp.settings.initial_guess = px.InitialGuess.NO_INITIAL_GUESS
@@ -152,9 +179,29 @@ class ProxsuiteBackend(Backend):
         info = self.qp.results.info
         ok = info.status == px.QPSolverOutput.PROXQP_SOLVED and np.all(np.isfinite(self.qp.results.x))
         status = str(info.status).rsplit(".", 1)[-1]
+        x = self.qp.results.x
         if not ok:
             self.reset()
-        return QPResult(self.qp.results.x if ok else np.zeros(self.n), bool(ok), int(info.iter), status)
+            x = np.zeros(self.n)
+        return QPResult(x, bool(ok), int(info.iter), status)
+
+    def solve_from(self, x0, H, g, lb, ub, E, e, C, cl, cu):
+        """Cold init, then a solve warm-started at x0."""
+        self.reset()
+        px = self._px
+        qp = px.dense.QP(self.n, self.n_eq, self.n_in, True)
+        s = self.settings
+        qp.settings.eps_abs, qp.settings.eps_rel = s.eps_abs, 0.0
+        qp.settings.eps_primal_inf = s.eps_primal_inf
+        qp.settings.max_iter = s.max_iter
+        qp.settings.initial_guess = px.InitialGuess.WARM_START
+        self._copy(lb, ub, E, e, C, cl, cu)
+        qp.init(*self._args(H, g))
+        qp.solve(x0, None, None)
+        info = qp.results.info
+        ok = info.status == px.QPSolverOutput.PROXQP_SOLVED and np.all(np.isfinite(qp.results.x))
+        return QPResult(qp.results.x.copy() if ok else np.zeros(self.n), bool(ok), int(info.iter),
+                        str(info.status).rsplit(".", 1)[-1])
 
 
 class QpsolversBackend(Backend):

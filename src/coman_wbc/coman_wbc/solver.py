@@ -15,10 +15,18 @@ infeasible: qdot_j* itself satisfies every constraint of level i (its bounds are
 hence lies strictly inside the band. Rows with zero weight are zero in Abar and constrain nothing.
 mu (`regularization`) is absolute, in (rad/s)^-2 per unit task cost: the same for every back-end, since it is in
 H and the back-ends add nothing (DAQP's proximal term off). Bounds and contacts contain qdot = 0 by
-construction (see constraints), so every level is feasible in exact arithmetic; a level that still fails is
-retried once cold, and if it fails again the cycle returns qdot = 0 (`on_failure="zero"`, default) or the
-solution of the last level that succeeded (`on_failure="last_level"`), and says so in the status.
+construction (see constraints), so every level is feasible in exact arithmetic. Solvers still fail on heavily
+degenerate levels (a saturated level above leaves a vertex with ~nv active bounds plus the band rows:
+measured with DAQP, "infeasible" or exit flag 4 with a violated solution, and proxsuite, "primal infeasible").
+Every result is verified (bounds, contacts, bands within `check_tolerance`); a failed level is retried cold
+from the solution of the levels above (a feasible point, DAQP's primal_start), then with the `fallback`
+back-end (daqp) from there, then once with the band widened `relaxed_band_factor` times. If it still fails,
+with `on_failure="keep"` (default) the level keeps the solution of the levels above (it satisfies every
+constraint and every higher priority; in the degenerate case it is the answer up to the band) and the cascade
+goes on; with `"zero"`, or when level 1 fails, the cycle returns qdot = 0. The status says which.
 The final qdot is checked against the last level's bounds and the contacts and clipped into the bounds.
+A level below a level holding a full-rank task of positive weight (postural, minimum effort: A has rank nv)
+is not solved (status "determined"): qdot is already fixed up to the band.
 
 No allocation per tick where avoidable: every level's Abar, bbar, H, g, bounds and constraint rows are
 preallocated per structure (the set of active tasks and the row counts of the constraints) and the QPs are
@@ -40,12 +48,16 @@ from .stack import Stack
 class SolverSettings:
     backend: str = "daqp"               # "daqp" | "proxsuite" | "qpsolvers:<solver>"
     regularization: float = 1e-6        # mu, (rad/s)^-2 (per unit of weighted task cost)
-    hierarchy_tolerance: float = 1e-6   # half-width of the optimality band, task units (m/s, rad/s)
+    hierarchy_tolerance: float = 1e-5   # half-width of the optimality band, task units (m/s, rad/s)
     max_iter: int = 1000
     primal_tolerance: float = 1e-9      # daqp primal feasibility tolerance
     eps_abs: float = 1e-9               # proxsuite absolute tolerance
-    check_tolerance: float = 1e-6       # final check of bounds and contacts (rad/s, m/s)
-    on_failure: str = "zero"            # "zero" | "last_level"
+    eps_primal_inf: float = 1e-12       # proxsuite primal infeasibility threshold (default 1e-4 is spurious)
+    check_tolerance: float = 1e-6       # accepted violation of bounds, contacts, bands (rad/s, m/s)
+    relaxed_band_factor: float = 100.0  # last retry of a failed level: band widened this many times
+    fallback: str | None = "daqp"       # back-end of the last retry of a failed level (None: no fallback)
+    on_failure: str = "keep"            # "keep": a failed lower level keeps the solution of the levels above
+                                        # and the cascade goes on | "zero": the cycle returns qdot = 0
 
 
 @dataclass
@@ -100,6 +112,7 @@ class _Level:
         self.c = np.zeros(r)  # Abar x*
         self.res = np.zeros(r)
         self.backend = make_backend(settings.backend, nv, n_eq, self.n_in, settings) if r else None
+        self.fallback = None
         self.status = LevelStatus(index, tuple(t.name for t, _ in entries), r)
 
 
@@ -108,8 +121,8 @@ class HierarchicalSolver:
         self.stack = stack.bind(model)
         self.model = model
         self.settings = settings or SolverSettings()
-        if self.settings.on_failure not in ("zero", "last_level"):
-            raise ValueError("on_failure is 'zero' or 'last_level'")
+        if self.settings.on_failure not in ("zero", "keep"):
+            raise ValueError("on_failure is 'zero' or 'keep'")
         self.nv = model.nv
         cs = self.stack.constraints
         self.bounds_static = [c for c in cs if isinstance(c, BoundConstraint) and not c.level_dependent]
@@ -152,6 +165,60 @@ class HierarchicalSolver:
         for lv in getattr(self, "levels", []):
             if lv.backend is not None:
                 lv.backend.reset()
+
+    # ------------------------------------------------------------------ one level, with its retries
+    def _violation(self, lv, x) -> float:
+        v = max(float(np.max(lv.lb - x)), float(np.max(x - lv.ub)), 0.0)
+        if self.n_eq:
+            v = max(v, float(np.max(np.abs(self.E @ x - self.e))))
+        if lv.n_in:
+            cx = lv.C @ x
+            v = max(v, float(np.max(lv.cl - cx)), float(np.max(cx - lv.cu)))
+        return v
+
+    def _accept(self, lv, res) -> bool:
+        if res.ok and self._violation(lv, res.x) > self.settings.check_tolerance:
+            res.ok = False
+            res.status += ":violates_constraints"
+        return res.ok
+
+    def _solve_level(self, lv, x_above, st):
+        """Warm solve; on failure: cold from the solution of the levels above (feasible), then the fallback
+        back-end from there, then once more with the optimality band widened `relaxed_band_factor` times."""
+        s = self.settings
+        args = (lv.H, lv.g, lv.lb, lv.ub, self.E, self.e, lv.C, lv.cl, lv.cu)
+        res = lv.backend.solve(*args)
+        if self._accept(lv, res):
+            return res
+        st.retried = True
+        trail = [res.status]
+        res = lv.backend.solve_from(x_above, *args)
+        if self._accept(lv, res):
+            res.status = "->".join(trail + [res.status])
+            return res
+        trail.append(res.status)
+        if s.fallback and s.fallback != s.backend:
+            if lv.fallback is None:
+                lv.fallback = make_backend(s.fallback, self.nv, self.n_eq, lv.n_in, s)
+            res = lv.fallback.solve_from(x_above, *args)
+            if self._accept(lv, res):
+                res.status = "->".join(trail + [f"{s.fallback}:{res.status}"])
+                return res
+            trail.append(f"{s.fallback}:{res.status}")
+        if s.relaxed_band_factor > 1.0 and lv.n_in > self.n_gen:
+            widen = (s.relaxed_band_factor - 1.0) * s.hierarchy_tolerance
+            band = slice(self.n_gen, None)
+            lv.cl[band] -= widen
+            lv.cu[band] += widen
+            solver = lv.fallback if lv.fallback is not None else lv.backend
+            res = solver.solve_from(x_above, *args)
+            if self._accept(lv, res):
+                res.status = "->".join(trail + [f"relaxed:{res.status}"])
+                return res
+            trail.append(f"relaxed:{res.status}")
+        res.status = "->".join(trail)
+        res.ok = False
+        return res
 
     # ------------------------------------------------------------------ one cycle
     def solve(self, state, dt: float) -> np.ndarray:
@@ -214,12 +281,17 @@ class HierarchicalSolver:
         tol = s.hierarchy_tolerance
         solved_levels = []
         failed = None
+        aborted = False
+        determined = False
         for lv in levels:
             st = lv.status
             st.ok, st.retried, st.iterations, st.time = True, False, 0, 0.0
-            if lv.m == 0:
-                st.status, st.residual = "skipped", 0.0
+            if lv.m == 0 or determined:
+                st.status = "determined" if determined and lv.m else "skipped"
                 np.copyto(lv.x, x)
+                np.dot(lv.Abar, x, out=lv.c)
+                np.subtract(lv.c, lv.bbar, out=lv.res)
+                st.residual = float(np.linalg.norm(lv.res))
                 continue
             # optimality bands of the levels above
             r = self.n_gen
@@ -229,15 +301,21 @@ class HierarchicalSolver:
                 np.add(up.c, tol, out=lv.cu[r:r + up.m])
                 r += up.m
             ts = time.perf_counter()
-            res = lv.backend.solve(lv.H, lv.g, lv.lb, lv.ub, self.E, self.e, lv.C, lv.cl, lv.cu)
-            if not res.ok:
-                st.retried = True
-                lv.backend.reset()
-                res = lv.backend.solve(lv.H, lv.g, lv.lb, lv.ub, self.E, self.e, lv.C, lv.cl, lv.cu)
+            res = self._solve_level(lv, x, st)
             st.time = time.perf_counter() - ts
             st.iterations, st.status, st.ok = res.iterations, res.status, res.ok
             if not res.ok:
-                failed = lv
+                if s.on_failure == "keep" and solved_levels:
+                    # keep the solution of the levels above (feasible, and its band rows stay consistent
+                    # for the levels below), and go on
+                    failed = failed or lv
+                    np.copyto(lv.x, x)
+                    np.dot(lv.Abar, x, out=lv.c)
+                    np.subtract(lv.c, lv.bbar, out=lv.res)
+                    st.residual = float(np.linalg.norm(lv.res))
+                    solved_levels.append(lv)
+                    continue
+                failed, aborted = lv, True
                 break
             np.copyto(lv.x, res.x)
             np.copyto(x, res.x)
@@ -245,19 +323,24 @@ class HierarchicalSolver:
             np.subtract(lv.c, lv.bbar, out=lv.res)
             st.residual = float(np.linalg.norm(lv.res))
             solved_levels.append(lv)
+            # a level with a full-rank task (posture, minimum effort) of positive weight fixes qdot: the
+            # levels below could only move inside the optimality band, so they are not solved
+            determined = any(t.full_rank and entry[1] > 0.0 for t, entry in lv.entries)
         t2 = time.perf_counter()
         status.t_qp = t2 - t1
         # the result
         if failed is not None:
             status.ok = False
             names = "+".join(failed.status.tasks)
-            if s.on_failure == "zero" or not solved_levels:
+            if aborted:
                 x[:] = 0.0
                 status.zeroed = True
                 status.message = f"level {failed.index + 1} ({names}) failed: {failed.status.status}; qdot = 0"
+                for lv in levels[failed.index + 1:]:
+                    lv.status.ok, lv.status.status = False, "not_solved"
             else:
                 status.message = (f"level {failed.index + 1} ({names}) failed: {failed.status.status}; "
-                                  f"qdot of level {solved_levels[-1].index + 1}")
+                                  "it kept the solution of the levels above")
         if levels and not status.zeroed:
             lb, ub = levels[-1].lb, levels[-1].ub
             viol = max(float(np.max(lb - x)), float(np.max(x - ub)), 0.0)

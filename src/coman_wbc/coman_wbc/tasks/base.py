@@ -23,6 +23,7 @@ class Task:
 
     axes: tuple[str, ...] = ()
     kind = "task"
+    full_rank = False  # A has rank nv whatever the state (then the levels below are determined)
 
     def __init__(self, name: str, dim: int, gain: float = 1.0, weight: float = 1.0):
         self.name = name

@@ -62,9 +62,18 @@ class Cartesian(Task):
         self._tmp = np.zeros((3, model.nv))
 
     def set_reference(self, pose, velocity=None):
-        """Desired pose (pin.SE3, 4x4, [xyz qxyzw] or xyz) in world, or in the base frame for a relative task;
-        optional feedforward twist (6,) [linear; angular] in the same frame."""
-        self.reference = as_se3(pose)
+        """Desired pose (pin.SE3, 4x4, [xyz qxyzw]) in world, or in the base frame for a relative task; a
+        position alone (xyz) keeps the reference orientation (the present one if there is no reference yet).
+        Optional feedforward twist (6,) [linear; angular] in the same frame."""
+        a = None if isinstance(pose, pin.SE3) else np.asarray(pose, dtype=float)
+        if a is not None and a.shape == (3,):
+            if self.reference is None:
+                if self.model is None or self.model.state.tick == 0:
+                    raise ValueError(f"task {self.name!r} has no reference orientation yet: give a full pose")
+                self.reference = self.pose(self.model.state)
+            self.reference = pin.SE3(self.reference.rotation.copy(), a.copy())
+        else:
+            self.reference = as_se3(pose)
         if velocity is None:
             self.velocity[:] = 0.0
         else:

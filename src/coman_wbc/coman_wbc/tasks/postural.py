@@ -23,6 +23,7 @@ BASE_AXES = ("base_vx", "base_vy", "base_vz", "base_wx", "base_wy", "base_wz")
 
 class Postural(Task):
     kind = "postural"
+    full_rank = True
 
     def __init__(self, name: str = "postural", gain: float = 1.0, weight: float = 1.0,
                  weighting: str = "mass", reference=None):
