@@ -22,7 +22,7 @@ stack:
 constraints:
   # The paper anchors the stance (left) foot; the right foot is the swing_foot task of level 1.
   # Double support instead: frames [l_sole, r_sole] and deactivate swing_foot.
-  - {type: contact, frames: [l_sole]}
+  - {type: contact, frames: [l_sole], gain: 1.0}   # gain: drift correction of the anchored foot
   - {type: joint_limits, gain: 1.0}
   - {type: velocity_limits, alpha: 0.5, base_linear: 1.0, base_angular: 2.0}   # joint limits from the URDF
 

@@ -47,7 +47,7 @@ def _random_stack(rng, model, alpha=None, far=False):
         contacts = ["l_sole"]
     vl = VelocityLimits(alpha=rng.uniform(0.2, 1.0) if alpha is None else alpha,
                         base_linear=rng.uniform(0.2, 2.0), base_angular=rng.uniform(0.5, 3.0))
-    stack = stack << Contact(contacts) << JointLimits() << vl
+    stack = stack << Contact(contacts, gain=0.0) << JointLimits() << vl  # unrelated states: no drift anchor
     stack.bind(model)
     state = model.update(near_home(model, rng, 0.3))
     for t in stack.tasks.values():

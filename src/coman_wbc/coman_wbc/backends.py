@@ -108,7 +108,8 @@ class DaqpBackend(Backend):
                 self.model = None
                 return QPResult(np.zeros(self.n), False, 0, f"setup:{self.EXIT.get(flag, flag)}")
         else:
-            self.model.update(H=H, f=g, A=self.A, bupper=self.bu, blower=self.bl)
+            # (daqp 0.11's update() indexes A even when it has no rows: leave it out then)
+            self.model.update(H=H, f=g, A=self.A if len(self.A) else None, bupper=self.bu, blower=self.bl)
         x, _, flag, info = self.model.solve()
         ok = flag in (1, 2) and np.all(np.isfinite(x))
         if not ok:

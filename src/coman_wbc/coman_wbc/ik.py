@@ -49,19 +49,22 @@ class WholeBodyIK:
 
     # ------------------------------------------------------------------ state
     def reset(self, q: np.ndarray | None = None, hold: bool = True) -> None:
-        """Set q_d (default: keep it); with hold, every Cartesian/CoM reference becomes its present value and
-        the contacts are re-anchored where the feet are; warm starts are dropped."""
+        """Set q_d (default: keep it); with hold, every Cartesian/CoM reference becomes its present value; the
+        contacts are re-anchored where the feet are; warm starts are dropped."""
         if q is not None:
             np.copyto(self.q, q)
         state = self.model.update(self.q)
         if hold:
             for t in self.stack.tasks.values():
                 t.hold(state)
-            for c in self.stack.constraints:
-                if hasattr(c, "reset_placements"):
-                    c.reset_placements()
+        self._reanchor_contacts()
         self.qdot[:] = 0.0
         self.solver.reset()
+
+    def _reanchor_contacts(self) -> None:
+        for c in self.stack.constraints:
+            if hasattr(c, "reset_placements"):
+                c.reset_placements()
 
     def configuration_from_joints(self, joints, base=None) -> np.ndarray:
         """A q with these joint positions (project order, or dict) and the base of q_d (or `base`)."""
@@ -120,14 +123,16 @@ class WholeBodyIK:
 
     # ------------------------------------------------------------------ the cycle
     def tick(self, q: np.ndarray | None, dt: float, integrate: bool = True) -> np.ndarray:
-        """One cycle: (re-seed q_d with q if given,) update the model at q_d, solve the stack, and (if
+        """One cycle: (re-seed q_d with q if given, re-anchoring the contacts,) update the model at q_d, solve
+        the stack, and (if
         `integrate`) q_d <- q_d (+) qdot dt with the joints clipped to their limits. Returns qdot (pinocchio v
         order, a copy). `status` and `errors()` describe the cycle (errors at the configuration solved)."""
         if dt <= 0:
             raise ValueError("dt must be > 0")
         t0 = time.perf_counter()
-        if q is not None:
+        if q is not None:  # re-seeded: the feet are where q puts them
             np.copyto(self.q, q)
+            self._reanchor_contacts()
         state = self.model.update(self.q)
         t1 = time.perf_counter()
         qdot = self.solver.solve(state, dt)
