@@ -1,0 +1,77 @@
+"""One limb's impedance controller on the measured state: setpoint hold + contact-consistent gravity + law.
+
+ROS-free: the node feeds it decoded messages, the closed-loop test feeds it simulated sensors.
+"""
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import numpy as np
+
+from coman_description.robot import load_description
+from coman_impedance.gravity import FEET, ContactConsistentGravity
+from coman_impedance.law import ImpedanceLaw
+from coman_impedance.setpoint import SetpointHold
+from coman_impedance.stance import StanceDetector
+
+LEGS = ("right_leg", "left_leg")
+NO_CONTACT = (False,) * len(FEET)
+
+
+class LimbImpedance:
+    """tau = Kq (q_d - q) + Kd (qdot_d - qdot) + tau_gravity for the joints of `limb`, saturated.
+
+    Only the legs' gravity torques depend on the contacts (the contact Jacobians have no arm or waist columns),
+    so the other limbs skip the contact distribution: their torques are the same either way.
+    """
+
+    def __init__(self, limb: str, stiffness: Mapping[str, float], damping: Mapping[str, float], *,
+                 gravity_compensation: bool = True, contact_force_threshold: float = 40.0,
+                 contact_force_hysteresis: float = 20.0, setpoint_timeout_s: float = 0.1, gravity=None):
+        desc = load_description()
+        self.limb = limb
+        self.joint_names = desc.limbs[limb]
+        self._index = desc.limb_index(limb)
+        self.uses_contacts = limb in LEGS
+        self.gravity = ContactConsistentGravity() if gravity is None else gravity
+        self.stance = StanceDetector(contact_force_threshold, contact_force_hysteresis)
+        self.setpoint = SetpointHold(self.joint_names, desc.joint_names, setpoint_timeout_s)
+        self.law = ImpedanceLaw([stiffness[j] for j in self.joint_names], [damping[j] for j in self.joint_names],
+                                desc.effort_limit[self._index])
+        self.gravity_compensation = bool(gravity_compensation)
+        n = len(self.joint_names)
+        self.q = np.zeros(n)
+        self.qdot = np.zeros(n)
+        self.tau_gravity = np.zeros(n)
+        self.now = 0.0
+
+    def set_gain(self, joint: str, stiffness: float | None = None, damping: float | None = None) -> None:
+        k = self.joint_names.index(joint)
+        if stiffness is not None:
+            self.law.stiffness[k] = stiffness
+        if damping is not None:
+            self.law.damping[k] = damping
+
+    def set_base_orientation(self, imu_orientation) -> str | None:
+        return self.gravity.set_base_orientation(imu_orientation)
+
+    def set_foot_force(self, foot: int, normal_force: float) -> str | None:
+        return self.stance.update(foot, normal_force)
+
+    def offer_solution(self, names, position, velocity) -> str | None:
+        return self.setpoint.offer(names, position, velocity, self.now)
+
+    def step(self, q_robot: np.ndarray, qdot_robot: np.ndarray, now: float) -> np.ndarray:
+        """The limb's torque for the robot's measured joints (29, project order) at robot time `now`."""
+        self.now = now
+        np.take(q_robot, self._index, out=self.q)
+        np.take(qdot_robot, self._index, out=self.qdot)
+        self.setpoint.start_from_measured(self.q)
+        self.setpoint.update_time(now)
+        if self.gravity_compensation:
+            stance = self.stance.stance_feet if self.uses_contacts else NO_CONTACT
+            np.take(self.gravity.compute(q_robot, stance), self._index, out=self.tau_gravity)
+        else:
+            self.tau_gravity[:] = 0.0
+        return self.law.compute(self.q, self.qdot, self.setpoint.q_desired, self.setpoint.qdot_desired,
+                                self.tau_gravity)

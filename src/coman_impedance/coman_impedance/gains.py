@@ -1,0 +1,56 @@
+"""Which joint gains are stable with a 1 ms control step and one step of delay, and how that sets their ranges.
+
+Per joint the fastest dynamics are those of the motor side: the reflected rotor inertia (armature, 0.02 kg m^2,
+0.005 for forearm and wrists) is a lower bound of the joint's effective inertia whatever the links do (the link
+part of the mass matrix only adds a positive semi-definite term). So the check uses the armature alone, a
+unit mass-spring-damper stepped like the simulator (semi-implicit Euler, h = 1 ms) with the torque computed from
+the state one step earlier (one step of delay through DDS):
+
+    v[k+1] = v[k] + h / I * (-K x[k-d] - D v[k-d]),   x[k+1] = x[k] + h v[k+1]
+
+The loop only depends on K h^2 / I and D h / I. With d = 1 it is stable for roughly K h < D < I / h and
+K h^2 / I below ~0.2: the delay costs about K h of damping, and too much damping overshoots within one step.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+CONTROL_PERIOD_S = 0.001
+DELAY_STEPS = 1
+# parameter ranges, as fractions of the scales I / h^2 (stiffness) and I / h (damping); inside them the loop
+# is stable for the damping of a reasonably damped joint (see `check_gains` for the exact pair test)
+STIFFNESS_RANGE_FRACTION = 0.1
+DAMPING_RANGE_FRACTION = 0.8
+
+
+def spectral_radius(stiffness: float, damping: float, inertia: float, period: float = CONTROL_PERIOD_S,
+                    delay_steps: int = DELAY_STEPS) -> float:
+    """Largest |eigenvalue| of the sampled joint loop above (< 1: stable; K = 0 leaves an eigenvalue 1)."""
+    n = 2 * (delay_steps + 1)  # state [x_k, v_k, x_{k-1}, v_{k-1}, ...]
+    a = np.zeros((n, n))
+    gain = period / inertia
+    a[1, 1] = 1.0
+    a[1, 2 * delay_steps] -= gain * stiffness
+    a[1, 2 * delay_steps + 1] -= gain * damping
+    a[0, 0] = 1.0
+    a[0] += period * a[1]
+    for j in range(1, delay_steps + 1):
+        a[2 * j, 2 * j - 2] = 1.0
+        a[2 * j + 1, 2 * j - 1] = 1.0
+    return float(np.abs(np.linalg.eigvals(a)).max())
+
+
+def gain_ranges(inertia: float, period: float = CONTROL_PERIOD_S) -> tuple[tuple[float, float], tuple[float, float]]:
+    """((0, stiffness max), (0, damping max)) for a joint whose smallest inertia is `inertia`."""
+    return ((0.0, round(STIFFNESS_RANGE_FRACTION * inertia / period**2, 6)),
+            (0.0, round(DAMPING_RANGE_FRACTION * inertia / period, 6)))
+
+
+def check_gains(joint: str, stiffness: float, damping: float, inertia: float) -> str | None:
+    """None if the pair is stable at `inertia`, else the reason (for rejecting a parameter change)."""
+    radius = spectral_radius(stiffness, damping, inertia)
+    if radius > 1.0 + 1e-6:
+        return (f"{joint}: stiffness {stiffness:g} with damping {damping:g} is unstable at the joint's "
+                f"armature {inertia:g} kg m^2 with a {CONTROL_PERIOD_S * 1e3:g} ms step and {DELAY_STEPS} step "
+                f"of delay (spectral radius {radius:.4f}); damping must exceed about stiffness * step")
+    return None
