@@ -29,7 +29,10 @@ def run_node(factory: Callable[[], "rclpy.node.Node"], args=None) -> int:
         executor.add_node(node)
         gc.collect()
         gc.freeze()  # start-up objects never need collecting again: shorter GC pauses in the loop
-        executor.spin()
+        # Not executor.spin(): in rclpy 7.1.6 (pip) EventsExecutor.spin() busy-loops on a core without ever
+        # dispatching a callback and ignores shutdown; spin_once() with a timeout works and idles at ~0 CPU.
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
