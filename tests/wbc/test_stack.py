@@ -155,3 +155,14 @@ def test_front_end_api(model):
         ik.set_reference("nope", np.zeros(3))
     with pytest.raises(TypeError):
         WholeBodyIK.from_yaml(model=RobotModel(model.model), no_such_setting=1)
+
+
+def test_hessian_from_known_gram_matrices_equals_the_rows_product(model):
+    """The M-weighted posture and the minimum effort add w M and w I to H directly: same H as Abar^T Abar."""
+    ik = WholeBodyIK.from_yaml(model=RobotModel(model.model))
+    ik.set_posture_beta(0.3)
+    ik.tick(near_home(ik.model, np.random.default_rng(22), 0.2), 1e-3, integrate=False)
+    lv = ik.solver.levels[1]
+    assert lv.gram_rows == []
+    mu = ik.settings.regularization
+    np.testing.assert_allclose(lv.H - mu * np.eye(ik.model.nv), lv.Abar.T @ lv.Abar, atol=1e-10)

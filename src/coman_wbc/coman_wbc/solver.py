@@ -35,13 +35,16 @@ re-created only when that structure changes.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from .backends import make_backend
 from .constraints.base import BoundConstraint, EqualityConstraint, InequalityConstraint
 from .stack import Stack
+from .tasks.base import Task
+
+_task_gram = Task.gram
 
 
 @dataclass
@@ -86,12 +89,18 @@ class CycleStatus:
     zeroed: bool = False
 
 
+def _norm(v) -> float:
+    return float(np.sqrt(np.dot(v, v)))
+
+
 class _Level:
-    """Preallocated data of one level for one structure."""
+    """Preallocated data of one level for one structure, in the back-ends' layout:
+    G = [E; C_generic; C_band] (rows), lo = [lb; e; cl], hi = [ub; e; cu]; lb, ub, E, C, ... are views."""
 
     def __init__(self, index, entries, nv, n_eq, n_gen, n_band, settings):
         self.index = index
         self.entries = entries  # [(task, entry)] entry = [task, weight] of the Stack (weight read each tick)
+        self.names = tuple(t.name for t, _ in entries)
         self.slices = []
         r = 0
         for t, _ in entries:
@@ -102,18 +111,38 @@ class _Level:
         self.bbar = np.zeros(r)
         self.H = np.zeros((nv, nv))
         self.g = np.zeros(nv)
-        self.lb = np.zeros(nv)
-        self.ub = np.zeros(nv)
+        self.n_eq = n_eq
         self.n_in = n_gen + n_band
-        self.C = np.zeros((self.n_in, nv))
-        self.cl = np.zeros(self.n_in)
-        self.cu = np.zeros(self.n_in)
+        rows = n_eq + self.n_in
+        self.G = np.zeros((rows, nv))
+        self.lo = np.zeros(nv + rows)
+        self.hi = np.zeros(nv + rows)
+        self.lb, self.ub = self.lo[:nv], self.hi[:nv]
+        self.band = slice(n_eq + n_gen, rows)            # rows of G
+        self.band_b = slice(nv + n_eq + n_gen, nv + rows)  # entries of lo / hi
+        self._y = np.zeros(nv + rows)
+        self._t = np.zeros(nv + rows)
         self.x = np.zeros(nv)
         self.c = np.zeros(r)  # Abar x*
         self.res = np.zeros(r)
         self.backend = make_backend(settings.backend, nv, n_eq, self.n_in, settings) if r else None
         self.fallback = None
-        self.status = LevelStatus(index, tuple(t.name for t, _ in entries), r)
+        # H = Abar^T Abar, but from A^T A directly for the tasks that know it (the M-weighted posture: M; the
+        # minimum effort: I), when that saves rows: gram_rows are then the slices of the other tasks
+        known = [t.gram is not None and type(t).gram is not _task_gram for t, _ in entries]
+        self.gram_rows = None
+        if any(known) and sum(t.dim for (t, _), k in zip(entries, known) if k) > nv:
+            self.gram_rows = [sl for sl, k in zip(self.slices, known) if not k]
+
+    def violation(self, x) -> float:
+        """Largest violation of the bounds, contacts, generic rows and bands at x."""
+        y, t, nv = self._y, self._t, len(x)
+        y[:nv] = x
+        np.dot(self.G, x, out=y[nv:])
+        np.subtract(self.lo, y, out=t)
+        v = t.max()
+        np.subtract(y, self.hi, out=t)
+        return max(v, t.max(), 0.0)
 
 
 class HierarchicalSolver:
@@ -135,6 +164,7 @@ class HierarchicalSolver:
         self.qdot = np.zeros(self.nv)
         self.status = CycleStatus()
         self.rebuilds = 0
+        self.levels: list[_Level] = []
 
     # ------------------------------------------------------------------ structure
     def _current_signature(self):
@@ -158,26 +188,18 @@ class HierarchicalSolver:
             self.levels.append(level)
             n_band += level.m
         self._signature = sig
+        self._bounds_checked = False
         self.rebuilds += 1
 
     def reset(self):
         """Forget the warm starts (the next cycle starts cold)."""
-        for lv in getattr(self, "levels", []):
+        for lv in self.levels:
             if lv.backend is not None:
                 lv.backend.reset()
 
     # ------------------------------------------------------------------ one level, with its retries
-    def _violation(self, lv, x) -> float:
-        v = max(float(np.max(lv.lb - x)), float(np.max(x - lv.ub)), 0.0)
-        if self.n_eq:
-            v = max(v, float(np.max(np.abs(self.E @ x - self.e))))
-        if lv.n_in:
-            cx = lv.C @ x
-            v = max(v, float(np.max(lv.cl - cx)), float(np.max(cx - lv.cu)))
-        return v
-
     def _accept(self, lv, res) -> bool:
-        if res.ok and self._violation(lv, res.x) > self.settings.check_tolerance:
+        if res.ok and lv.violation(res.x) > self.settings.check_tolerance:
             res.ok = False
             res.status += ":violates_constraints"
         return res.ok
@@ -186,7 +208,7 @@ class HierarchicalSolver:
         """Warm solve; on failure: cold from the solution of the levels above (feasible), then the fallback
         back-end from there, then once more with the optimality band widened `relaxed_band_factor` times."""
         s = self.settings
-        args = (lv.H, lv.g, lv.lb, lv.ub, self.E, self.e, lv.C, lv.cl, lv.cu)
+        args = (lv.H, lv.g, lv.G, lv.lo, lv.hi)
         res = lv.backend.solve(*args)
         if self._accept(lv, res):
             return res
@@ -205,11 +227,10 @@ class HierarchicalSolver:
                 res.status = "->".join(trail + [f"{s.fallback}:{res.status}"])
                 return res
             trail.append(f"{s.fallback}:{res.status}")
-        if s.relaxed_band_factor > 1.0 and lv.n_in > self.n_gen:
+        if s.relaxed_band_factor > 1.0 and lv.band.stop > lv.band.start:
             widen = (s.relaxed_band_factor - 1.0) * s.hierarchy_tolerance
-            band = slice(self.n_gen, None)
-            lv.cl[band] -= widen
-            lv.cu[band] += widen
+            lv.lo[lv.band_b] -= widen
+            lv.hi[lv.band_b] += widen
             solver = lv.fallback if lv.fallback is not None else lv.backend
             res = solver.solve_from(x_above, *args)
             if self._accept(lv, res):
@@ -229,6 +250,7 @@ class HierarchicalSolver:
             self._build(sig)
         nv, s = self.nv, self.settings
         levels, n_levels = self.levels, len(self.levels)
+        n_eq, n_gen = self.n_eq, self.n_gen
         status = CycleStatus()
         # tasks
         for lv in levels:
@@ -262,67 +284,76 @@ class HierarchicalSolver:
                 sw = np.sqrt(entry[1])
                 np.multiply(t.A, sw, out=lv.Abar[sl])
                 np.multiply(t.b, sw, out=lv.bbar[sl])
-            np.dot(lv.Abar.T, lv.Abar, out=lv.H)
+            if lv.gram_rows is None:
+                np.dot(lv.Abar.T, lv.Abar, out=lv.H)
+            else:  # tasks whose A^T A is known (M, I) add it directly; the others through their rows
+                lv.H.fill(0.0)
+                for t, entry in lv.entries:
+                    G = t.gram(state)
+                    if G is not None:
+                        lv.H += entry[1] * G
+                for sl in lv.gram_rows:
+                    lv.H += lv.Abar[sl].T @ lv.Abar[sl]
             lv.H.flat[diag] += mu
             np.dot(lv.Abar.T, lv.bbar, out=lv.g)
             np.negative(lv.g, out=lv.g)
-            if self.n_gen:
-                lv.C[:self.n_gen] = self.Cg
-                lv.cl[:self.n_gen] = self.lg
-                lv.cu[:self.n_gen] = self.ug
-        if levels and not (np.all(np.isfinite(levels[-1].lb)) and np.all(np.isfinite(levels[-1].ub))):
+            if n_eq:
+                lv.G[:n_eq] = self.E
+                lv.lo[nv:nv + n_eq] = self.e
+                lv.hi[nv:nv + n_eq] = self.e
+            if n_gen:
+                lv.G[n_eq:n_eq + n_gen] = self.Cg
+                lv.lo[nv + n_eq:nv + n_eq + n_gen] = self.lg
+                lv.hi[nv + n_eq:nv + n_eq + n_gen] = self.ug
+        if levels and not self._bounds_checked:
             bad = np.flatnonzero(~(np.isfinite(levels[-1].lb) & np.isfinite(levels[-1].ub)))
-            raise ValueError(f"variables {bad.tolist()} of qdot are unbounded: add JointLimits and "
-                             "VelocityLimits (which also bounds the floating base) to the stack")
+            if len(bad):
+                raise ValueError(f"variables {bad.tolist()} of qdot are unbounded: add JointLimits and "
+                                 "VelocityLimits (which also bounds the floating base) to the stack")
+            self._bounds_checked = True
         t1 = time.perf_counter()
         status.t_assembly = t1 - t0
         # the cascade
         x = np.zeros(nv)  # solution so far (qdot = 0 before any level)
         tol = s.hierarchy_tolerance
-        solved_levels = []
+        solved = []      # levels whose optimality the levels below keep
         failed = None
-        aborted = False
-        determined = False
+        aborted = determined = False
+        statuses = []
         for lv in levels:
-            st = lv.status
-            st.ok, st.retried, st.iterations, st.time = True, False, 0, 0.0
-            if lv.m == 0 or determined:
-                st.status = "determined" if determined and lv.m else "skipped"
-                np.copyto(lv.x, x)
-                np.dot(lv.Abar, x, out=lv.c)
-                np.subtract(lv.c, lv.bbar, out=lv.res)
-                st.residual = float(np.linalg.norm(lv.res))
+            st = LevelStatus(lv.index, lv.names, lv.m)
+            statuses.append(st)
+            if lv.m == 0 or determined or aborted:
+                st.status = "not_solved" if aborted else ("determined" if lv.m else "skipped")
+                st.ok = not aborted
+                if not aborted:
+                    np.copyto(lv.x, x)
                 continue
             # optimality bands of the levels above
-            r = self.n_gen
-            for up in solved_levels:
-                lv.C[r:r + up.m] = up.Abar
-                np.subtract(up.c, tol, out=lv.cl[r:r + up.m])
-                np.add(up.c, tol, out=lv.cu[r:r + up.m])
+            r, rb = lv.band.start, lv.band_b.start
+            for up in solved:
+                lv.G[r:r + up.m] = up.Abar
+                np.subtract(up.c, tol, out=lv.lo[rb:rb + up.m])
+                np.add(up.c, tol, out=lv.hi[rb:rb + up.m])
                 r += up.m
+                rb += up.m
             ts = time.perf_counter()
             res = self._solve_level(lv, x, st)
             st.time = time.perf_counter() - ts
             st.iterations, st.status, st.ok = res.iterations, res.status, res.ok
-            if not res.ok:
-                if s.on_failure == "keep" and solved_levels:
-                    # keep the solution of the levels above (feasible, and its band rows stay consistent
-                    # for the levels below), and go on
-                    failed = failed or lv
-                    np.copyto(lv.x, x)
-                    np.dot(lv.Abar, x, out=lv.c)
-                    np.subtract(lv.c, lv.bbar, out=lv.res)
-                    st.residual = float(np.linalg.norm(lv.res))
-                    solved_levels.append(lv)
-                    continue
+            if res.ok:
+                np.copyto(x, res.x)
+            elif s.on_failure == "keep" and solved:
+                # keep the solution of the levels above: feasible, and its band rows stay consistent below
+                failed = failed or lv
+            else:
                 failed, aborted = lv, True
-                break
-            np.copyto(lv.x, res.x)
-            np.copyto(x, res.x)
+                continue
+            np.copyto(lv.x, x)
             np.dot(lv.Abar, x, out=lv.c)
             np.subtract(lv.c, lv.bbar, out=lv.res)
-            st.residual = float(np.linalg.norm(lv.res))
-            solved_levels.append(lv)
+            st.residual = _norm(lv.res)
+            solved.append(lv)
             # a level with a full-rank task (posture, minimum effort) of positive weight fixes qdot: the
             # levels below could only move inside the optimality band, so they are not solved
             determined = any(t.full_rank and entry[1] > 0.0 for t, entry in lv.entries)
@@ -331,20 +362,17 @@ class HierarchicalSolver:
         # the result
         if failed is not None:
             status.ok = False
-            names = "+".join(failed.status.tasks)
-            if aborted:
+            what = f"level {failed.index + 1} ({'+'.join(failed.names)}) failed: {statuses[failed.index].status}"
+            if aborted or s.on_failure == "zero":
                 x[:] = 0.0
                 status.zeroed = True
-                status.message = f"level {failed.index + 1} ({names}) failed: {failed.status.status}; qdot = 0"
-                for lv in levels[failed.index + 1:]:
-                    lv.status.ok, lv.status.status = False, "not_solved"
+                status.message = what + "; qdot = 0"
             else:
-                status.message = (f"level {failed.index + 1} ({names}) failed: {failed.status.status}; "
-                                  "it kept the solution of the levels above")
+                status.message = what + "; it kept the solution of the levels above"
         if levels and not status.zeroed:
-            lb, ub = levels[-1].lb, levels[-1].ub
-            viol = max(float(np.max(lb - x)), float(np.max(x - ub)), 0.0)
-            if self.n_eq:
+            last = levels[-1]
+            viol = max(float(np.max(last.lb - x)), float(np.max(x - last.ub)), 0.0)
+            if n_eq:
                 viol = max(viol, float(np.max(np.abs(self.E @ x - self.e))))
             if not np.all(np.isfinite(x)) or viol > s.check_tolerance:
                 status.ok = False
@@ -352,13 +380,15 @@ class HierarchicalSolver:
                 status.message = f"solution violates bounds/contacts by {viol:.3g}; qdot = 0"
                 x[:] = 0.0
             else:
-                np.clip(x, lb, ub, out=x)
-        for lv in levels:
+                np.clip(x, last.lb, last.ub, out=x)
+        for lv, st in zip(levels, statuses):
             if lv.m:
                 np.dot(lv.Abar, x, out=lv.res)
                 lv.res -= lv.bbar
-                lv.status.final_residual = float(np.linalg.norm(lv.res))
-        status.levels = [replace(lv.status) for lv in levels]
+                st.final_residual = _norm(lv.res)
+                if st.status in ("determined", "skipped", "not_solved"):
+                    st.residual = st.final_residual
+        status.levels = statuses
         status.t_total = time.perf_counter() - t0
         np.copyto(self.qdot, x)
         self.status = status

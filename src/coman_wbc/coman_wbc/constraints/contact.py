@@ -60,7 +60,7 @@ class Contact(EqualityConstraint):
                 k_dt = -self.gain / dt
                 lin = k_dt * (oMf.translation - ref.translation)
                 ang = k_dt * pin.log3(oMf.rotation @ ref.rotation.T)
-                n_lin, n_ang = np.linalg.norm(lin), np.linalg.norm(ang)
+                n_lin, n_ang = np.sqrt(lin @ lin), np.sqrt(ang @ ang)
                 e[6 * k:6 * k + 3] = lin if n_lin <= self.max_linear else lin * (self.max_linear / n_lin)
                 e[6 * k + 3:6 * k + 6] = ang if n_ang <= self.max_angular else ang * (self.max_angular / n_ang)
             else:

@@ -25,6 +25,10 @@ class Task:
     kind = "task"
     full_rank = False  # A has rank nv whatever the state (then the levels below are determined)
 
+    def gram(self, state):
+        """A^T A if the task knows it without the product (M for the M-weighted posture, I), else None."""
+        return None
+
     def __init__(self, name: str, dim: int, gain: float = 1.0, weight: float = 1.0):
         self.name = name
         self.dim = int(dim)

@@ -54,6 +54,8 @@ class Cartesian(Task):
         self.velocity = np.zeros(6)  # feedforward twist
         self._skew = np.zeros((3, 3))
         self._tmp = None
+        self._Rerr = np.zeros((3, 3))
+        self._ref_seen = None
 
     def _bind(self, model):
         ids = model.require(frames=[self.frame] + ([self.base] if self.base else []))
@@ -93,7 +95,7 @@ class Cartesian(Task):
         Ja = state.jacobian(self.fid)
         oMa = state.placement(self.fid)
         if self.bid is None:
-            self.A[:] = Ja
+            np.copyto(self.A, Ja)
             p, R = oMa.translation, oMa.rotation
         else:
             Jb = state.jacobian(self.bid)
@@ -110,9 +112,12 @@ class Cartesian(Task):
         if self.reference is None:
             self.reference = pin.SE3(R.copy(), p.copy())
         ref = self.reference
+        if ref is not self._ref_seen:  # cache the reference's arrays (pinocchio returns copies on access)
+            self._ref_seen, self._p_ref, self._RrefT = ref, ref.translation, ref.rotation.T.copy()
         e = self.error
-        np.subtract(p, ref.translation, out=e[:3])
-        e[3:] = pin.log3(R @ ref.rotation.T)
+        np.subtract(p, self._p_ref, out=e[:3])
+        np.dot(R, self._RrefT, out=self._Rerr)
+        e[3:] = pin.log3(self._Rerr)
         k = self.gain / dt
         np.multiply(e, -k, out=self.b)
         self.b[3:] *= self.orientation_gain

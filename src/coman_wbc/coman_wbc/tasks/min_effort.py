@@ -61,6 +61,9 @@ class MinimumEffort(Task):
             self._dq = np.zeros(nv)
         self._Wg = np.zeros(nv)
 
+    def gram(self, state):
+        return self.A  # I
+
     def effort_of(self, g: np.ndarray) -> float:
         return float(g @ (self.W * g))
 

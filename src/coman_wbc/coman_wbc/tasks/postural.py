@@ -42,6 +42,7 @@ class Postural(Task):
         self.axes = BASE_AXES + model.pin_joint_names
         self._v = np.zeros(model.nv)
         self._sqrtD = np.zeros(model.nv)
+        self._eye = np.eye(model.nv)
         if self.weighting == "mass":
             model.require(cholesky=True)
         else:
@@ -64,6 +65,9 @@ class Postural(Task):
             if joints.shape != (m.n_joints,):
                 raise ValueError(f"expected {m.n_joints} joint positions in the project's order")
             self.reference[m.idx_v - BASE_NV] = joints
+
+    def gram(self, state):
+        return state.M if self.weighting == "mass" else self._eye
 
     def hold(self, state):
         pass  # the posture reference is the home posture (or what set_reference gave), not the present one
