@@ -166,3 +166,17 @@ def test_hessian_from_known_gram_matrices_equals_the_rows_product(model):
     assert lv.gram_rows == []
     mu = ik.settings.regularization
     np.testing.assert_allclose(lv.H - mu * np.eye(ik.model.nv), lv.Abar.T @ lv.Abar, atol=1e-10)
+
+
+def test_swing_foot_changes_side(model):
+    ik = WholeBodyIK.from_yaml(model=RobotModel(model.model))
+    ik.set_contacts(["r_sole"])
+    ik.task("swing_foot").set_frame("l_sole")
+    ik.reset()
+    lift = ik.pose("swing_foot").translation + [0, 0, 0.02]
+    ik.set_reference("swing_foot", lift)
+    for _ in range(200):
+        ik.tick(None, 1e-3)
+        assert ik.status.ok
+    assert np.linalg.norm(ik.model.frame_placement(ik.q, "l_sole").translation - lift) < 1e-4
+    assert ik.model.frame_placement(ik.q, "r_sole").translation[2] < 1e-5

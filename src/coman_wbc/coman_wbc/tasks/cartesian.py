@@ -63,6 +63,17 @@ class Cartesian(Task):
         self.bid = ids[1] if self.base else None
         self._tmp = np.zeros((3, model.nv))
 
+    def set_frame(self, frame: str) -> None:
+        """Track another frame (e.g. the swing foot changing sides). The reference is dropped: the task holds
+        the new frame's pose at the next update unless a reference is set first."""
+        if frame == self.frame:
+            return
+        self.frame = frame
+        if self.model is not None:
+            self.fid = self.model.require(frames=[frame])[0]
+        self.reference = None
+        self.velocity[:] = 0.0
+
     def set_reference(self, pose, velocity=None):
         """Desired pose (pin.SE3, 4x4, [xyz qxyzw]) in world, or in the base frame for a relative task; a
         position alone (xyz) keeps the reference orientation (the present one if there is no reference yet).
