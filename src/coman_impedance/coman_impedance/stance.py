@@ -30,9 +30,9 @@ class StanceDetector:
         if not math.isfinite(normal_force):
             return f"{FEET[foot]} foot normal force is {normal_force}"
         if self.stance[foot]:
-            self.stance[foot] = normal_force >= self.release
+            self.stance[foot] = bool(normal_force >= self.release)
         else:
-            self.stance[foot] = normal_force > self.threshold
+            self.stance[foot] = bool(normal_force > self.threshold)
         return None
 
     @property
