@@ -1,4 +1,4 @@
-"""The hierarchical solver (paper eq. 2-6): a cascade of QPs, one per level, each built once and warm-started.
+"""The hierarchical solver (the paper's cascade, eq. 2-16 with the constraints): a cascade of QPs, one per level, each built once and warm-started.
 
 Level i (0-based) with active tasks k, weights w_k, solves
 

@@ -1,4 +1,4 @@
-"""Cartesian task (paper eq. 13-14): the pose of a frame in the world, or relative to another frame.
+"""Cartesian task: the pose of a frame in the world, or relative to another frame.
 
 Rows: [x y z rx ry rz]. With world Jacobians J = [Jv; Jw] (LOCAL_WORLD_ALIGNED):
     A = J,    e = [p - p_ref ; log3(R R_ref^T)],    b = v_ref - (lambda/dt) [e_p ; lambda_o e_o]

@@ -1,4 +1,4 @@
-"""Centre-of-mass task (paper eq. 15): A = J_com (3 x nv), e = c - c_ref, b = c_dot_ref - (lambda/dt) e.
+"""Centre-of-mass task: A = J_com (3 x nv), e = c - c_ref, b = c_dot_ref - (lambda/dt) e.
 
 For the CoM in the horizontal plane only, select rows: `com["x", "y"]`.
 """

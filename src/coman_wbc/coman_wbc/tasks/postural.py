@@ -1,4 +1,4 @@
-"""Postural task (paper eq. 16), optionally weighted by the joint-space inertia M(q).
+"""Postural task of the paper, optionally weighted by the joint-space inertia M(q).
 
 The desired velocity is v = [0 (base) ; -(lambda/dt) (q_j - q_ref)] (tangent space, pinocchio's v order) and
 the task minimises (qdot - v)^T W (qdot - v):
