@@ -26,6 +26,9 @@ class _Axes:
         self.n = n
         self.done = True
 
+    def set_dt(self, dt: float) -> None:
+        self.otg.delta_time = dt
+
     def reset(self, position) -> None:
         self.inp.current_position = list(position)
         self.inp.current_velocity = [0.0] * self.n
@@ -76,6 +79,11 @@ class PoseReferenceFilter:
         self.pose = pin.SE3.Identity()
         self.twist = np.zeros(6)  # [v, w] in the world frame
 
+    def set_dt(self, dt: float) -> None:
+        """A new tick period; the motion in progress continues."""
+        self._lin.set_dt(dt)
+        self._ang.set_dt(dt)
+
     def reset(self, pose: pin.SE3) -> None:
         self._anchor = pose.rotation.copy()
         self._lin.reset(pose.translation)
@@ -121,6 +129,9 @@ class PointReferenceFilter:
                            [jerk_per_acceleration * max_acceleration] * 3)
         self.position = np.zeros(3)
         self.velocity = np.zeros(3)
+
+    def set_dt(self, dt: float) -> None:
+        self._axes.set_dt(dt)
 
     def reset(self, position) -> None:
         self._axes.reset(position)

@@ -1,0 +1,482 @@
+"""wbc_node: the whole-body stack-of-tasks IK as a ROS 2 node (a thin adapter around coman_wbc.WholeBodyIK).
+
+Interface (names as in CartesI/O):
+  sub  /joint_states                              the robot's clock (the IK ticks on its stamps) and seed fallback
+  sub  /imu/data                                  base orientation for the seed
+  sub  /impedance/<limb>/command                  the setpoints the limbs hold: the seed, so a restart does not jump
+  sub  /cartesian/<task>/reference                geometry_msgs/PoseStamped (frame_id world or any model frame)
+  sub  /cartesian/<task>/velocity_reference       geometry_msgs/TwistStamped, valid for velocity_timeout_s
+  pub  /cartesian/solution                        sensor_msgs/JointState, 29 joints: q_d and qdot
+  pub  /cartesian/<task>/current_reference        geometry_msgs/PoseStamped, the filtered reference tracked
+  pub  /cartesian/<task>/task_error               std_msgs/Float64MultiArray, e = x - x_ref
+  pub  /cartesian/com_position                    geometry_msgs/PointStamped, CoM of q_d
+  pub  /diagnostics                               per-level status, iterations and time; tick time p50/p99
+Tasks on topics: l_wrist, r_wrist, l_sole, r_sole (the swing foot only), com.
+"""
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import pinocchio as pin
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import PointStamped, PoseStamped, TwistStamped
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.node import Node
+from rclpy.qos import QoSProfile
+from sensor_msgs.msg import Imu, JointState
+from std_msgs.msg import Float64MultiArray
+
+from coman_description import LIMBS, build_pinocchio_model, load_description
+from coman_ros.joint_state import JointStateReader, make_joint_state
+from coman_ros.params import check_choice, declare
+from coman_ros.run import run_node
+from coman_ros.throttle import ThrottledLogger
+from coman_wbc.base_estimation import BaseEstimator
+from coman_wbc.ik import WholeBodyIK
+from coman_wbc.reference_filter import PointReferenceFilter, PoseReferenceFilter
+
+CARTESIAN_TOPICS = ("l_wrist", "r_wrist", "l_sole", "r_sole")
+SOLES = ("l_sole", "r_sole")
+SWING_CHOICES = ("none",) + SOLES
+LEVEL_ONE = ("l_wrist", "r_wrist", "com", "swing_foot")  # tasks with their own weight parameter
+GAIN_TASKS = LEVEL_ONE + ("postural", "min_effort")
+QUAT_NORM_TOLERANCE = 1e-3
+
+
+def _stamp_s(stamp) -> float:
+    return stamp.sec + 1e-9 * stamp.nanosec
+
+
+def _pose_msg(msg: PoseStamped, pose: pin.SE3) -> None:
+    p = pose.translation
+    q = pin.Quaternion(pose.rotation).coeffs()  # x y z w
+    msg.pose.position.x, msg.pose.position.y, msg.pose.position.z = float(p[0]), float(p[1]), float(p[2])
+    o = msg.pose.orientation
+    o.x, o.y, o.z, o.w = float(q[0]), float(q[1]), float(q[2]), float(q[3])
+
+
+class WbcNode(Node):
+    def __init__(self):
+        super().__init__("wbc")
+        self.desc = load_description()
+        self.log = ThrottledLogger(self.get_logger())
+        self._declare_parameters()
+        p = self._param
+        self.ik = WholeBodyIK.from_yaml(p("stack_file") or None, backend=p("backend"))
+        self.estimator = BaseEstimator(build_pinocchio_model())
+        self.dt = 1.0 / p("rate")
+
+        qos = QoSProfile(depth=1)
+        self.joint_reader = JointStateReader(self.desc.joint_names)
+        self.seed_reader = JointStateReader(self.desc.joint_names, require_all=False, fields=("position",))
+        self.imu_quat: np.ndarray | None = None
+        self.create_subscription(JointState, "/joint_states", self._on_joint_states, qos)
+        self.create_subscription(Imu, "/imu/data", self._on_imu, qos)
+        self._seed_subs = [
+            self.create_subscription(JointState, f"/impedance/{limb}/command", self._on_limb_command, qos)
+            for limb in LIMBS
+        ]
+        for task in CARTESIAN_TOPICS + ("com",):
+            self.create_subscription(PoseStamped, f"/cartesian/{task}/reference",
+                                     lambda m, t=task: self._on_reference(t, m), QoSProfile(depth=10))
+            self.create_subscription(TwistStamped, f"/cartesian/{task}/velocity_reference",
+                                     lambda m, t=task: self._on_velocity_reference(t, m), QoSProfile(depth=10))
+
+        self.solution_pub = self.create_publisher(JointState, "/cartesian/solution", qos)
+        self.solution = make_joint_state(self.desc.joint_names)
+        self.current_ref_pubs = {t: self.create_publisher(PoseStamped, f"/cartesian/{t}/current_reference", qos)
+                                 for t in CARTESIAN_TOPICS + ("com",)}
+        self.error_pubs = {t: self.create_publisher(Float64MultiArray, f"/cartesian/{t}/task_error", qos)
+                           for t in CARTESIAN_TOPICS + ("com",)}
+        self.com_pub = self.create_publisher(PointStamped, "/cartesian/com_position", qos)
+        self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", QoSProfile(depth=10))
+
+        self.started = False
+        self.start_wall = time.monotonic()
+        self.sim_time = 0.0
+        self.next_tick = None
+        self.next_monitor = 0.0
+        self.next_diagnostics = 0.0
+        self.velocity_expiry: dict[str, float] = {}
+        self.tick_times: list[float] = []
+        self.failures = 0
+        self.ticks = 0
+        self.filters: dict[str, object] = {}
+        self.add_on_set_parameters_callback(self._validate_parameters)
+        self.add_post_set_parameters_callback(self._apply_parameters)
+        self.get_logger().info(
+            f"wbc: stack {self.ik.stack!r}; backend {p('backend')}; {p('rate'):.0f} Hz on the robot's clock; "
+            "waiting for the limbs' setpoints to seed q_d")
+
+    # ------------------------------------------------------------------ parameters
+    def _param(self, name):
+        return self.get_parameter(name).value
+
+    def _declare_parameters(self):
+        declare(self, "rate", 250.0, "IK ticks per second of robot time [Hz]", low=10.0, high=1000.0)
+        declare(self, "stack_file", "", "stack YAML ('' = config/wbc_stack.yaml)", read_only=True)
+        declare(self, "backend", "daqp", "QP back-end: daqp | proxsuite | qpsolvers:<name>", read_only=True)
+        declare(self, "posture_beta", 1.0, "beta_2: 1 = pure postural, lower mixes in minimum effort",
+                low=0.0, high=1.0)
+        declare(self, "swing_foot", "none", "none = double support; l_sole/r_sole: that foot is a task",
+                choices=SWING_CHOICES)
+        declare(self, "alpha_1", 0.5, "velocity allocation: share of the velocity limits of level 1",
+                low=0.05, high=1.0)
+        declare(self, "seed_timeout_s", 1.0, "wait this long for the limbs' setpoints, then seed from "
+                "/joint_states [s, wall]", low=0.0, high=30.0)
+        declare(self, "velocity_timeout_s", 0.1, "a velocity reference is valid this long [s]", low=0.01, high=2.0)
+        declare(self, "monitor_rate", 50.0, "rate of current_reference/task_error/com_position [Hz]",
+                low=1.0, high=500.0)
+        declare(self, "max_linear_velocity", 0.2, "reference filter [m/s]", low=0.001, high=2.0)
+        declare(self, "max_linear_acceleration", 1.0, "reference filter [m/s^2]", low=0.01, high=20.0)
+        declare(self, "max_angular_velocity", 1.0, "reference filter [rad/s]", low=0.001, high=10.0)
+        declare(self, "max_angular_acceleration", 4.0, "reference filter [rad/s^2]", low=0.01, high=100.0)
+        declare(self, "max_com_velocity", 0.1, "CoM reference filter [m/s]", low=0.001, high=1.0)
+        declare(self, "max_com_acceleration", 0.5, "CoM reference filter [m/s^2]", low=0.01, high=10.0)
+        for task in GAIN_TASKS:
+            declare(self, f"{task}.lambda", 1.0, f"gain of {task} (per tick, 0..1)", low=0.0, high=1.0)
+            declare(self, f"{task}.active", task != "swing_foot", f"{task} is in the stack")
+        for task in LEVEL_ONE:
+            declare(self, f"{task}.weight", 1.0, f"soft-priority weight of {task} in level 1", low=0.0, high=1e3)
+
+    def _validate_parameters(self, params):
+        for param in params:
+            if param.name == "swing_foot":
+                reason = check_choice(param, SWING_CHOICES)
+                if reason:
+                    return SetParametersResult(successful=False, reason=reason)
+        return SetParametersResult(successful=True)
+
+    def _apply_parameters(self, params):
+        if not hasattr(self, "ik"):
+            return
+        for param in params:
+            self._apply(param.name, param.value)
+
+    def _apply(self, name: str, value) -> None:
+        ik = self.ik
+        if name == "rate":
+            self.dt = 1.0 / float(value)
+            for f in self.filters.values():
+                f.set_dt(self.dt)
+        elif name == "posture_beta":
+            ik.set_posture_beta(float(value))
+        elif name == "alpha_1":
+            ik.constraint("velocity_limits").alpha = float(value)
+        elif name == "swing_foot":
+            self._set_swing_foot(value)
+        elif name.endswith(".lambda"):
+            ik.set_gain(name.split(".")[0], float(value))
+        elif name.endswith(".weight"):
+            ik.set_weight(name.split(".")[0], float(value))
+        elif name.endswith(".active"):
+            task = name.split(".")[0]
+            if task == "swing_foot" and self._param("swing_foot") == "none" and value:
+                self.log.warn("swing", "swing_foot.active needs swing_foot:=l_sole or r_sole; ignored")
+                return
+            self._set_active(task, bool(value))
+        else:
+            return
+        self.get_logger().info(f"{name} = {value}")
+
+    def _set_active(self, task: str, active: bool) -> None:
+        """(De)activating never jumps: an activated task first takes its present value as reference."""
+        if active and self.started:
+            state = self.ik.model.update(self.ik.q)
+            self.ik.task(task).hold(state)
+            self._reset_filter(task)
+        self.ik.set_active(task, active)
+
+    def _set_swing_foot(self, value: str) -> None:
+        if not self.started:
+            return
+        stance = [s for s in SOLES if s != value]
+        self.ik.set_contacts(stance)
+        if value == "none":
+            self.ik.set_active("swing_foot", False)
+        else:
+            self.ik.task("swing_foot").set_frame(value)
+            self._set_active("swing_foot", True)
+        self.get_logger().info(f"stance feet: {', '.join(stance)}")
+
+    # ------------------------------------------------------------------ inputs
+    def _on_imu(self, msg: Imu):
+        o = msg.orientation
+        q = np.array([o.x, o.y, o.z, o.w])
+        if not np.isfinite(q).all() or abs(np.linalg.norm(q) - 1.0) > QUAT_NORM_TOLERANCE:
+            self.log.warn("imu", "/imu/data: orientation is not a finite unit quaternion; ignored")
+            return
+        self.imu_quat = q
+
+    def _on_limb_command(self, msg: JointState):
+        if self.started:
+            return
+        err = self.seed_reader.read(msg)
+        if err:
+            self.log.warn("seed", f"limb command rejected for seeding: {err}")
+
+    def _on_joint_states(self, msg: JointState):
+        err = self.joint_reader.read(msg)
+        if err:
+            self.log.warn("joint_states", f"/joint_states rejected: {err}")
+            return
+        self.sim_time = _stamp_s(msg.header.stamp)
+        if not self.started:
+            self._try_start()
+            return
+        if self.sim_time + 1e-9 >= self.next_tick:
+            # tick on the robot's clock; if we fell behind, skip ahead rather than burst
+            self.next_tick = max(self.next_tick + self.dt, self.sim_time + 0.5 * self.dt)
+            self._tick()
+
+    def _try_start(self):
+        seeded_all = bool(self.seed_reader.received.all())
+        waited = time.monotonic() - self.start_wall >= self._param("seed_timeout_s")
+        if not (seeded_all or waited) or not self.joint_reader.received.all():
+            return
+        joints = self.joint_reader.values["position"].copy()
+        seeded = self.seed_reader.received
+        joints[seeded] = self.seed_reader.values["position"][seeded]
+        source = "the limbs' setpoints" if seeded.all() else \
+            f"/joint_states ({int(seeded.sum())} of {len(seeded)} joints from the limbs' setpoints)"
+        if self.imu_quat is None:
+            self.get_logger().warning("no IMU data: assuming the pelvis is level")
+        self._seed(joints, self.imu_quat)
+        for sub in self._seed_subs:
+            self.destroy_subscription(sub)
+        self._seed_subs = []
+        self.started = True
+        self.next_tick = self.sim_time + self.dt
+        self.get_logger().info(f"seeded q_d from {source}; initial targets = present poses; running")
+
+    def _seed(self, joints: np.ndarray, imu_quat) -> None:
+        if imu_quat is None:
+            R = np.eye(3)
+            q = self.estimator.base_from_waist_orientation(joints, R, SOLES)
+        else:
+            q = self.estimator.estimate(joints, imu_quat, SOLES)
+        swing = self._param("swing_foot")
+        stance = [s for s in SOLES if s != swing]
+        self.ik.set_contacts(stance)
+        if swing != "none":
+            self.ik.task("swing_foot").set_frame(swing)
+        for task in GAIN_TASKS:
+            self.ik.set_gain(task, self._param(f"{task}.lambda"))
+            active = self._param(f"{task}.active") and (task != "swing_foot" or swing != "none")
+            self.ik.set_active(task, active)
+        for task in LEVEL_ONE:
+            self.ik.set_weight(task, self._param(f"{task}.weight"))
+        self.ik.set_posture_beta(self._param("posture_beta"))
+        self.ik.constraint("velocity_limits").alpha = self._param("alpha_1")
+        self.ik.reset(q, hold=True)
+        self._make_filters()
+
+    def _make_filters(self):
+        p = self._param
+        state = self.ik.model.update(self.ik.q)
+        for name in ("l_wrist", "r_wrist", "swing_foot"):
+            f = PoseReferenceFilter(self.dt, p("max_linear_velocity"), p("max_linear_acceleration"),
+                                    p("max_angular_velocity"), p("max_angular_acceleration"))
+            f.reset(self.ik.task(name).pose(state))
+            self.filters[name] = f
+        com = PointReferenceFilter(self.dt, p("max_com_velocity"), p("max_com_acceleration"))
+        com.reset(self.ik.model.com_position(self.ik.q))
+        self.filters["com"] = com
+
+    def _reset_filter(self, task: str) -> None:
+        f = self.filters.get(task)
+        if f is None:
+            return
+        state = self.ik.model.update(self.ik.q)
+        if task == "com":
+            f.reset(self.ik.model.com_position(self.ik.q))
+        else:
+            f.reset(self.ik.task(task).pose(state))
+
+    def _stack_task(self, topic_task: str) -> str | None:
+        """Stack task for a topic name; None (with a reason logged) if that task cannot take references now."""
+        if topic_task in SOLES:
+            if self._param("swing_foot") != topic_task:
+                self.log.warn(f"stance_{topic_task}",
+                              f"{topic_task} is a stance foot (swing_foot is {self._param('swing_foot')}); "
+                              f"set swing_foot:={topic_task} to move it; reference ignored")
+                return None
+            return "swing_foot"
+        return topic_task
+
+    def _frame_to_world(self, frame_id: str) -> pin.SE3 | None:
+        if frame_id in ("", "world"):
+            return pin.SE3.Identity()
+        if frame_id not in self.desc.frames:
+            return None
+        return self.ik.model.frame_placement(self.ik.q, frame_id)
+
+    def _on_reference(self, topic_task: str, msg: PoseStamped):
+        if not self.started:
+            self.log.warn("not_started", "reference before the IK is seeded; ignored")
+            return
+        p, o = msg.pose.position, msg.pose.orientation
+        values = np.array([p.x, p.y, p.z, o.x, o.y, o.z, o.w])
+        if not np.isfinite(values).all():
+            self.log.warn(f"nan_{topic_task}", f"/cartesian/{topic_task}/reference contains NaN or inf; ignored")
+            return
+        frame = self._frame_to_world(msg.header.frame_id)
+        if frame is None:
+            self.log.warn(f"frame_{topic_task}", f"/cartesian/{topic_task}/reference: unknown frame "
+                          f"{msg.header.frame_id!r} (world or a frame of the URDF); ignored")
+            return
+        task = self._stack_task(topic_task)
+        if task is None:
+            return
+        if task == "com":
+            self.filters["com"].set_target(frame.act(values[:3]))
+        else:
+            if abs(np.linalg.norm(values[3:]) - 1.0) > QUAT_NORM_TOLERANCE:
+                self.log.warn(f"quat_{topic_task}", f"/cartesian/{topic_task}/reference: quaternion norm "
+                              f"{np.linalg.norm(values[3:]):.4f} is not 1; ignored")
+                return
+            x, y, z, w = values[3:]
+            local = pin.SE3(pin.Quaternion(w, x, y, z).toRotationMatrix(), values[:3])
+            self.filters[task].set_target(frame * local)
+        self.velocity_expiry.pop(task, None)
+
+    def _on_velocity_reference(self, topic_task: str, msg: TwistStamped):
+        if not self.started:
+            return
+        lin, ang = msg.twist.linear, msg.twist.angular
+        v = np.array([lin.x, lin.y, lin.z, ang.x, ang.y, ang.z])
+        if not np.isfinite(v).all():
+            self.log.warn(f"vnan_{topic_task}", f"/cartesian/{topic_task}/velocity_reference contains NaN or "
+                          "inf; ignored")
+            return
+        frame = self._frame_to_world(msg.header.frame_id)
+        if frame is None:
+            self.log.warn(f"vframe_{topic_task}", f"/cartesian/{topic_task}/velocity_reference: unknown frame "
+                          f"{msg.header.frame_id!r}; ignored")
+            return
+        task = self._stack_task(topic_task)
+        if task is None:
+            return
+        R = frame.rotation
+        if task == "com":
+            self.filters["com"].set_velocity(R @ v[:3])
+        else:
+            self.filters[task].set_velocity(R @ v[:3], R @ v[3:])
+        self.velocity_expiry[task] = self.sim_time + self._param("velocity_timeout_s")
+
+    # ------------------------------------------------------------------ the cycle
+    def _tick(self):
+        t0 = time.perf_counter()
+        ik = self.ik
+        for task, expiry in list(self.velocity_expiry.items()):
+            if self.sim_time >= expiry:
+                f = self.filters[task]
+                f.set_velocity(np.zeros(3)) if task == "com" else f.set_velocity(np.zeros(3), np.zeros(3))
+                del self.velocity_expiry[task]
+        for name, f in self.filters.items():
+            if not ik.task(name).active:
+                continue
+            if f.moving:
+                f.step()
+                if name == "com":
+                    ik.set_reference(name, f.position, f.velocity)
+                else:
+                    ik.set_reference(name, f.pose, f.twist)
+        try:
+            ik.tick(None, self.dt)
+        except Exception as exc:  # the library never should; if it does, hold q_d (qdot = 0) and say so
+            self.failures += 1
+            self.log.warn("tick", f"IK cycle failed ({exc}); holding q_d")
+            ik.qdot[:] = 0.0
+        if not ik.status.ok:
+            self.failures += 1
+            self.log.warn("status", f"IK cycle not solved: {ik.status.message}; qdot = 0")
+        q_joints = ik.joint_positions()
+        qdot_joints = ik.joint_velocities()
+        if np.isfinite(q_joints).all() and np.isfinite(qdot_joints).all():
+            msg = self.solution
+            msg.header.stamp = self._stamp()
+            msg.position = q_joints
+            msg.velocity = qdot_joints
+            self.solution_pub.publish(msg)
+        else:  # never reaches a joint: a non-finite q_d is a bug, report it loudly
+            self.log.warn("nonfinite", "IK produced a non-finite q_d; not published")
+        self.ticks += 1
+        self.tick_times.append(time.perf_counter() - t0)
+        if self.sim_time >= self.next_monitor:
+            self.next_monitor = self.sim_time + 1.0 / self._param("monitor_rate")
+            self._publish_monitor()
+        if self.sim_time >= self.next_diagnostics:
+            self.next_diagnostics = self.sim_time + 1.0
+            self._publish_diagnostics()
+
+    def _stamp(self) -> Time:
+        sec = math.floor(self.sim_time)
+        return Time(sec=int(sec), nanosec=int(round((self.sim_time - sec) * 1e9)) % 1_000_000_000)
+
+    def _publish_monitor(self):
+        ik = self.ik
+        stamp = self._stamp()
+        state = ik.model.state
+        errors = ik.errors()
+        for topic_task in CARTESIAN_TOPICS + ("com",):
+            task = topic_task if topic_task not in SOLES else (
+                "swing_foot" if self._param("swing_foot") == topic_task else None)
+            if task is None or task not in errors:
+                continue
+            ref = PoseStamped()
+            ref.header.stamp = stamp
+            ref.header.frame_id = "world"
+            if task == "com":
+                c = ik.reference("com")
+                ref.pose.position.x, ref.pose.position.y, ref.pose.position.z = (float(c[0]), float(c[1]),
+                                                                                  float(c[2]))
+                ref.pose.orientation.w = 1.0
+            else:
+                _pose_msg(ref, ik.reference(task))
+            self.current_ref_pubs[topic_task].publish(ref)
+            self.error_pubs[topic_task].publish(Float64MultiArray(data=errors[task].tolist()))
+        com = PointStamped()
+        com.header.stamp = stamp
+        com.header.frame_id = "world"
+        c = state.com
+        com.point.x, com.point.y, com.point.z = float(c[0]), float(c[1]), float(c[2])
+        self.com_pub.publish(com)
+
+    def _publish_diagnostics(self):
+        ik = self.ik
+        arr = DiagnosticArray()
+        arr.header.stamp = self._stamp()
+        times = np.array(self.tick_times) * 1e6 if self.tick_times else np.zeros(1)
+        self.tick_times.clear()
+        summary = DiagnosticStatus(name="wbc: cycle", hardware_id="coman")
+        summary.level = DiagnosticStatus.OK if ik.status.ok else DiagnosticStatus.ERROR
+        summary.message = ik.status.message or "ok"
+        summary.values = [KeyValue(key=k, value=v) for k, v in (
+            ("ticks", str(self.ticks)), ("failures", str(self.failures)),
+            ("tick_p50_us", f"{np.percentile(times, 50):.0f}"), ("tick_p99_us", f"{np.percentile(times, 99):.0f}"),
+            ("model_us", f"{1e6 * ik.status.t_model:.0f}"), ("qp_us", f"{1e6 * ik.status.t_qp:.0f}"))]
+        arr.status.append(summary)
+        for lv in ik.status.levels:
+            s = DiagnosticStatus(name=f"wbc: level {lv.index + 1} ({' + '.join(lv.tasks)})", hardware_id="coman")
+            s.level = DiagnosticStatus.OK if lv.ok else DiagnosticStatus.ERROR
+            s.message = lv.status
+            s.values = [KeyValue(key="iterations", value=str(lv.iterations)),
+                        KeyValue(key="time_us", value=f"{1e6 * lv.time:.0f}"),
+                        KeyValue(key="residual", value=f"{lv.final_residual:.3g}")]
+            arr.status.append(s)
+        self.diag_pub.publish(arr)
+
+    def close(self):
+        self.get_logger().info(f"wbc: {self.ticks} ticks, {self.failures} failed cycles")
+
+
+def main(args=None) -> int:
+    return run_node(WbcNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
