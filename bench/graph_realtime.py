@@ -75,7 +75,15 @@ def main():
         node.create_subscription(JointState, f"/impedance/{limb}/command", lambda m, k=limb: on_cmd(k, m), qos)
     ex = make_executor()
     ex.add_node(node)
-    threading.Thread(target=ex.spin, daemon=True).start()
+    spinning = threading.Event()
+    spinning.set()
+
+    def spin():  # spin_once loop: EventsExecutor.spin() does not dispatch in rclpy 7.1.6 (see coman_ros.run)
+        while spinning.is_set():
+            ex.spin_once(timeout_sec=0.1)
+
+    spinner = threading.Thread(target=spin, daemon=True)
+    spinner.start()
 
     with Graph(args.domain, run_dir) as graph:
         start_robot(graph, "realtime")
@@ -98,6 +106,8 @@ def main():
         measuring.clear()
         sim = stamps[-1][1] - stamps[0][1]
         wall_span = stamps[-1][0] - stamps[0][0]
+    spinning.clear()
+    spinner.join(timeout=2.0)
     ex.shutdown()
     rclpy.try_shutdown(context=ctx)
 

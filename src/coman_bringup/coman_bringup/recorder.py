@@ -42,13 +42,16 @@ class Recorder:
 
         self.executor = make_executor()
         self.executor.add_node(self.node)
+        self._running = True
         self._thread = threading.Thread(target=self._spin, daemon=True)
         self._thread.start()
         self.latest_joint_stamp = -1.0
 
     def _spin(self):
+        # spin_once in a loop, not executor.spin(): see coman_ros.run (EventsExecutor.spin() in rclpy 7.1.6)
         try:
-            self.executor.spin()
+            while self._running and rclpy.ok(context=self.context):
+                self.executor.spin_once(timeout_sec=0.1)
         except Exception:  # context shut down while spinning
             pass
 
@@ -89,7 +92,8 @@ class Recorder:
         return predicate()
 
     def close(self):
+        self._running = False
+        self._thread.join(timeout=2.0)
         self.executor.shutdown()
         self.node.destroy_node()
         rclpy.try_shutdown(context=self.context)
-        self._thread.join(timeout=2.0)
