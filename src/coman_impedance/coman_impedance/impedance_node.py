@@ -1,0 +1,186 @@
+"""impedance_node: the joint impedance of one limb (parameter `limb`), answering every /joint_states.
+
+Thin adapter around `coman_impedance.controller.LimbImpedance`: parameters in, messages to numpy and back.
+Topics and QoS are those of docs/interfaces.md; the command answering a joint state carries its stamp (the
+bridge's lockstep protocol matches on it).
+"""
+from __future__ import annotations
+
+
+import numpy as np
+from geometry_msgs.msg import WrenchStamped
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
+from rclpy.exceptions import ParameterUninitializedException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import Imu, JointState
+
+from coman_description.robot import LIMBS, load_description
+from coman_impedance.controller import LimbImpedance
+from coman_impedance.gains import check_gains, gain_ranges
+from coman_impedance.gravity import FEET
+from coman_impedance.setpoint import SetpointHold
+from coman_impedance.stance import FOOT_FT_SENSORS
+from coman_ros.joint_state import JointStateReader, make_joint_state
+from coman_ros.params import check_choice, declare
+from coman_ros.run import run_node
+from coman_ros.throttle import ThrottledLogger
+
+QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+
+
+class ImpedanceNode(Node):
+    def __init__(self):
+        super().__init__("impedance")
+        self._warn = ThrottledLogger(self.get_logger())
+        limb = declare(self, "limb", "", "the limb this node controls", choices=LIMBS, read_only=True)
+        if check_choice(self.get_parameter("limb"), LIMBS):
+            raise SystemExit(f"parameter limb must be one of {', '.join(LIMBS)} (got {limb!r})")
+        desc = load_description()
+        self.limb = limb
+        self._armature = dict(zip(desc.joint_names, desc.armature))
+        joints = desc.limbs[limb]
+        stiffness = {j: self._declare_gain("stiffness", j) for j in joints}
+        damping = {j: self._declare_gain("damping", j) for j in joints}
+        for j in joints:
+            reason = check_gains(j, stiffness[j], damping[j], self._armature[j])
+            if reason:
+                raise SystemExit(reason)
+        gravity_compensation = declare(self, "gravity_compensation", True,
+                                       "add the gravity torques g(q) (contact-consistent for the legs)")
+        threshold = declare(self, "contact_force_threshold", 40.0,
+                            "ankle F/T normal force (N) above which a foot is in stance", low=1.0, high=300.0)
+        hysteresis = declare(self, "contact_force_hysteresis", 20.0,
+                             "a foot leaves stance below threshold - hysteresis (N)", low=0.0, high=300.0)
+        timeout = declare(self, "setpoint_timeout", 0.1,
+                          "robot time (s) without /cartesian/solution after which q_d is held with qdot_d = 0",
+                          low=0.001, high=10.0)
+        self.controller = LimbImpedance(limb, stiffness, damping, gravity_compensation=gravity_compensation,
+                                        contact_force_threshold=threshold, contact_force_hysteresis=hysteresis,
+                                        setpoint_timeout_s=timeout)
+        self.add_on_set_parameters_callback(self._check_parameters)
+        self.add_post_set_parameters_callback(self._apply_parameters)
+
+        self._joint_states = JointStateReader(desc.joint_names)
+        self._command = make_joint_state(joints)
+        self._setpoint_state = self.controller.setpoint.state
+        self._publisher = self.create_publisher(JointState, f"/impedance/{limb}/command", QOS)
+        self.create_subscription(JointState, "/joint_states", self._on_joint_state, QOS)
+        self.create_subscription(JointState, "/cartesian/solution", self._on_solution, QOS)
+        self.create_subscription(Imu, "/imu/data", self._on_imu, QOS)
+        if self.controller.uses_contacts:  # only the legs' gravity torques depend on which feet carry the robot
+            for foot, name in enumerate(FEET):
+                self.create_subscription(WrenchStamped, f"/ft/{FOOT_FT_SENSORS[name]}",
+                                         lambda msg, foot=foot: self._on_foot_wrench(foot, msg), QOS)
+        self.get_logger().info(
+            f"{limb}: joint impedance on {', '.join(joints)}; gravity compensation "
+            f"{'on' if gravity_compensation else 'off'}; publishing /impedance/{limb}/command")
+
+    def _declare_gain(self, kind: str, joint: str) -> float:
+        """A gain has no safe default for every joint: it must come from the parameters file."""
+        stiffness_range, damping_range = gain_ranges(self._armature[joint])
+        low, high = stiffness_range if kind == "stiffness" else damping_range
+        unit = "N m/rad" if kind == "stiffness" else "N m s/rad"
+        descriptor = ParameterDescriptor(
+            description=f"{kind} of {joint} ({unit}); pairs unstable with a 1 ms step and one step of delay "
+                        f"are rejected", floating_point_range=[FloatingPointRange(from_value=low, to_value=high)])
+        name = f"{kind}.{joint}"
+        self.declare_parameter(name, Parameter.Type.DOUBLE, descriptor)
+        try:
+            return float(self.get_parameter(name).value)
+        except ParameterUninitializedException:
+            raise SystemExit(f"parameter {name} is not set: start the node with --params-file "
+                             f"config/impedance.yaml") from None
+
+    def _check_parameters(self, params) -> SetParametersResult:
+        """Reject gain pairs that would be unstable and an inconsistent contact hysteresis, as one change."""
+        new = {p.name: p.value for p in params}
+        for joint in self.controller.joint_names:
+            keys = (f"stiffness.{joint}", f"damping.{joint}")
+            if any(k in new for k in keys):
+                stiffness, damping = (float(new.get(k, self.get_parameter(k).value)) for k in keys)
+                reason = check_gains(joint, stiffness, damping, self._armature[joint])
+                if reason:
+                    return SetParametersResult(successful=False, reason=reason)
+        if "contact_force_threshold" in new or "contact_force_hysteresis" in new:
+            threshold = new.get("contact_force_threshold", self.get_parameter("contact_force_threshold").value)
+            hysteresis = new.get("contact_force_hysteresis", self.get_parameter("contact_force_hysteresis").value)
+            if hysteresis > threshold:
+                return SetParametersResult(successful=False,
+                                           reason=f"contact_force_hysteresis {hysteresis} exceeds the threshold "
+                                                  f"{threshold}")
+        return SetParametersResult(successful=True)
+
+    def _apply_parameters(self, params) -> None:
+        controller = self.controller
+        for p in params:
+            kind, _, joint = p.name.partition(".")
+            if kind == "stiffness":
+                controller.set_gain(joint, stiffness=p.value)
+            elif kind == "damping":
+                controller.set_gain(joint, damping=p.value)
+            elif p.name == "gravity_compensation":
+                controller.gravity_compensation = bool(p.value)
+            elif p.name == "setpoint_timeout":
+                controller.setpoint.timeout_s = float(p.value)
+        if any(p.name.startswith("contact_force_") for p in params):
+            controller.stance.set_threshold(self.get_parameter("contact_force_threshold").value,
+                                            self.get_parameter("contact_force_hysteresis").value)
+
+    def _on_joint_state(self, msg: JointState) -> None:
+        reason = self._joint_states.read(msg)
+        if reason:
+            self._warn.warn(f"joint_states: {reason}", f"/joint_states rejected: {reason}; no command for this one")
+            return
+        stamp = msg.header.stamp
+        values = self._joint_states.values
+        controller = self.controller
+        tau = controller.step(values["position"], values["velocity"], stamp.sec + 1e-9 * stamp.nanosec)
+        if not np.isfinite(tau).all():  # cannot happen with validated inputs; a NaN must never reach a motor
+            self._warn.warn("nan", f"non-finite torque {tau.tolist()}; command withheld")
+            return
+        command = self._command
+        command.header.stamp = stamp
+        command.position = controller.setpoint.q_desired
+        command.velocity = controller.setpoint.qdot_desired
+        command.effort = tau
+        self._publisher.publish(command)
+        if controller.setpoint.state != self._setpoint_state:
+            self._log_setpoint_change(controller.setpoint.state)
+
+    def _log_setpoint_change(self, state: str) -> None:
+        self._setpoint_state = state
+        messages = {
+            SetpointHold.MEASURED: "holding the measured posture until /cartesian/solution arrives",
+            SetpointHold.FOLLOWING: "following /cartesian/solution",
+            SetpointHold.HOLDING: f"/cartesian/solution silent for > {self.controller.setpoint.timeout_s:g} s: "
+                                  "holding the last setpoint",
+        }
+        self.get_logger().info(messages[state])
+
+    def _on_solution(self, msg: JointState) -> None:
+        reason = self.controller.offer_solution(msg.name, msg.position, msg.velocity)
+        if reason:
+            self._warn.warn(f"solution: {reason}", f"/cartesian/solution rejected: {reason}; keeping the last setpoint")
+        elif self.controller.setpoint.state != self._setpoint_state:
+            self._log_setpoint_change(self.controller.setpoint.state)
+
+    def _on_imu(self, msg: Imu) -> None:
+        o = msg.orientation
+        reason = self.controller.set_base_orientation((o.x, o.y, o.z, o.w))
+        if reason:
+            self._warn.warn(f"imu: {reason}", f"/imu/data rejected: {reason}; keeping the last orientation")
+
+    def _on_foot_wrench(self, foot: int, msg: WrenchStamped) -> None:
+        reason = self.controller.set_foot_force(foot, msg.wrench.force.z)
+        if reason:
+            self._warn.warn(f"ft{foot}", f"/ft/{FOOT_FT_SENSORS[FEET[foot]]} rejected: {reason}")
+
+
+def main(args=None) -> int:
+    return run_node(ImpedanceNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
