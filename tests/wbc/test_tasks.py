@@ -164,3 +164,24 @@ def test_min_effort_step_descends_the_effort(model):
     q1 = pin.integrate(m.model, q, 1e-3 * task.b / np.linalg.norm(task.b))
     g1 = pin.computeGeneralizedGravity(m.model, m.model.createData(), q1)
     assert task.effort_of(g1) < f0
+
+
+def test_anchored_posture_velocity_keeps_the_feet(model):
+    """With anchors, the posture's desired velocity v is contact-consistent: J_foot v = 0."""
+    from coman_wbc import Contact
+    rng = np.random.default_rng(6)
+    for frames in (["l_sole"], ["l_sole", "r_sole"]):
+        task = Postural(weighting="mass", gain=0.1, anchors=frames)
+        m = _bound(model, task)
+        m.require(frames=frames)
+        q = random_configuration(m, rng)
+        state = m.update(q)
+        task.reference[:] = rng.uniform(m.lower, m.upper)
+        task.update(state, 1e-3)
+        v = task._v
+        J = np.vstack([state.jacobian(m.frame_id(f)) for f in frames])
+        if len(frames) == 1:
+            np.testing.assert_allclose(J @ v, 0, atol=1e-8 * np.abs(v).max())
+        else:  # least squares: the base velocity is the best compromise, J_b^T (J v) = 0
+            np.testing.assert_allclose(J[:, :6].T @ (J @ v), 0, atol=1e-8 * np.abs(v).max())
+        np.testing.assert_allclose(task.A.T @ task.A, state.M, atol=1e-10)

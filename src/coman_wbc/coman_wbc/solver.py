@@ -89,6 +89,18 @@ class CycleStatus:
     zeroed: bool = False
 
 
+class _Frames:
+    """The frames of several contact constraints, as one anchor for a postural task."""
+
+    def __init__(self, constraints):
+        self.constraints = constraints
+        self.name = "+".join(c.name for c in constraints)
+
+    @property
+    def frames(self):
+        return tuple(dict.fromkeys(f for c in self.constraints for f in c.frames))
+
+
 def _norm(v) -> float:
     return float(np.sqrt(np.dot(v, v)))
 
@@ -158,6 +170,14 @@ class HierarchicalSolver:
         self.bounds_level = [c for c in cs if isinstance(c, BoundConstraint) and c.level_dependent]
         self.equalities = [c for c in cs if isinstance(c, EqualityConstraint)]
         self.inequalities = [c for c in cs if isinstance(c, InequalityConstraint)]
+        # postural tasks anchored to "contacts" follow the stack's contact constraint(s)
+        for t in self.stack.tasks.values():
+            if getattr(t, "anchors", None) == "contacts":
+                contacts = [c for c in self.equalities if hasattr(c, "frames")]
+                if len(contacts) == 1:
+                    t.anchors = contacts[0]
+                elif len(contacts) > 1:
+                    t.anchors = _Frames(contacts)
         self._signature = None
         self._lb0 = np.zeros(self.nv)
         self._ub0 = np.zeros(self.nv)
