@@ -74,7 +74,7 @@ def test_posture_beta_switch_lowers_the_gravity_torques(model):
     for k in range(1000):
         ik.tick(None, DT)
         assert ik.status.ok and _limits_ok(ik)
-    assert tau_g() < 0.97 * tau_posture
-    assert ik.task("min_effort").effort < 0.95 * effort_posture
+    assert tau_g() < 0.93 * tau_posture  # measured 6.60 -> 5.85 N m
+    assert ik.task("min_effort").effort < 0.85 * effort_posture  # measured -19 %
     for name in ("l_wrist", "r_wrist", "com", "swing_foot"):
         assert np.linalg.norm(ik.task(name).error) < 1e-4, name
