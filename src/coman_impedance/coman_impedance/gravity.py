@@ -51,8 +51,8 @@ class ContactConsistentGravity:
     its sole centre, world axes; zero for a swing foot).
     """
 
-    def __init__(self, model=None, moment_length: float = DEFAULT_MOMENT_LENGTH):
-        self.model = build_pinocchio_model() if model is None else model
+    def __init__(self, moment_length: float = DEFAULT_MOMENT_LENGTH):
+        self.model = build_pinocchio_model()  # its own copy: the sole-centre frames are added to it
         self._contact_frame_ids = [self._add_sole_centre_frame(foot) for foot in FEET]
         self.data = self.model.createData()
         self.joint_names = load_description().joint_names
