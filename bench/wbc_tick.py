@@ -1,6 +1,7 @@
 """Time per tick of the whole-body IK (coman_wbc), per stack and back-end: model update, assembly, QPs, total.
 
     python bench/wbc_tick.py [--ticks 400] [--backends daqp,proxsuite,qpsolvers:proxqp]
+    python bench/wbc_tick.py --robustness     # retries / failures on random stacks (the docs' table)
 
 Each run ticks the IK at dt = 1 ms with the right wrist following a moving reference (a 5 cm circle at 0.5 Hz,
 with its feedforward velocity) and the left wrist a slower one, so that the QPs change every tick; the
@@ -87,12 +88,60 @@ def run(build, backend: str, ticks: int):
     return rec * 1e6, retries, failures, len(ik.status.levels)
 
 
+def robustness(backends):
+    """Random stacks of tests/wbc (1-4 levels, random tasks, weights, gains, alpha, contacts), 4 seeds x 60
+    stacks x 10 ticks, near and far-out-of-reach targets: level solves that needed a retry, failed cycles."""
+    import collections
+    import sys
+    from pathlib import Path
+
+    import pinocchio as pin
+
+    from coman_wbc import HierarchicalSolver
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "wbc"))
+    from test_hierarchy import _random_stack, near_home  # noqa: E402
+
+    print(f"{'back-end':12s} {'band':>6s} {'targets':8s} {'cycles':>6s} {'failed':>6s} {'level solves':>12s}  retried")
+    for backend in backends:
+        for tol in (1e-6, 1e-5):
+            for far in (True, False):
+                cycles = failed = solves = 0
+                kinds = collections.Counter()
+                for seed in (11, 30, 31, 32):
+                    rng = np.random.default_rng(seed)
+                    for _ in range(60):
+                        model = RobotModel()
+                        stack = _random_stack(rng, model, far=far)
+                        solver = HierarchicalSolver(stack, model, SolverSettings(backend=backend,
+                                                                                 hierarchy_tolerance=tol))
+                        q = near_home(model, rng, 0.3)
+                        for _ in range(10):
+                            qdot = solver.solve(model.update(q), DT)
+                            cycles += 1
+                            failed += not solver.status.ok
+                            for lv in solver.status.levels:
+                                if lv.status in ("skipped", "determined"):
+                                    continue
+                                solves += 1
+                                if lv.retried:
+                                    kinds["relaxed" if "relaxed" in lv.status else
+                                          ("recovered" if lv.ok else "failed")] += 1
+                            q = pin.integrate(model.model, q, qdot * DT)
+                print(f"{backend:12s} {tol:6.0e} {'far' if far else 'near':8s} {cycles:6d} {failed:6d} "
+                      f"{solves:12d}  {dict(kinds)}")
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--ticks", type=int, default=400)
     ap.add_argument("--backends", default="daqp,proxsuite,qpsolvers:proxqp,qpsolvers:daqp")
     ap.add_argument("--stacks", default=",".join(STACKS))
+    ap.add_argument("--robustness", action="store_true", help="retry/failure counts on random stacks instead")
     args = ap.parse_args()
+    if args.robustness:
+        robustness([b for b in args.backends.split(",") if not b.startswith("qpsolvers")])
+        return
     print(f"{args.ticks} ticks per run after {WARMUP} warm-up ticks, dt = 1 ms; microseconds, median / p99")
     header = f"{'stack':30s} {'back-end':18s} {'lv':>2s} {'model':>13s} {'assembly':>13s} {'QPs':>13s} " \
              f"{'tick':>13s} {'retried':>7s} {'failed':>6s}"
