@@ -34,8 +34,13 @@ CONSTRAINT_TYPES = {"contact": Contact, "joint_limits": JointLimits, "velocity_l
 
 
 def default_config_path() -> Path:
-    """config/wbc_stack.yaml of the source tree."""
-    return Path(__file__).resolve().parents[3] / "config" / "wbc_stack.yaml"
+    """config/wbc_stack.yaml of the source tree (development install), else the copy in share/coman_wbc."""
+    source = Path(__file__).resolve().parents[3] / "config" / "wbc_stack.yaml"
+    if source.is_file():
+        return source
+    from ament_index_python.packages import get_package_share_directory
+
+    return Path(get_package_share_directory("coman_wbc")) / "config" / "wbc_stack.yaml"
 
 
 def _read(source) -> dict:

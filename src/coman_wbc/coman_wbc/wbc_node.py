@@ -391,9 +391,11 @@ class WbcNode(Node):
             self.failures += 1
             self.log.warn("tick", f"IK cycle failed ({exc}); holding q_d")
             ik.qdot[:] = 0.0
-        if not ik.status.ok:
+        if ik.status.zeroed:
             self.failures += 1
             self.log.warn("status", f"IK cycle not solved: {ik.status.message}; qdot = 0")
+        elif not ik.status.ok:
+            self.log.warn("status", f"IK cycle partly solved: {ik.status.message}; keeping the upper levels")
         q_joints = ik.joint_positions()
         qdot_joints = ik.joint_velocities()
         if np.isfinite(q_joints).all() and np.isfinite(qdot_joints).all():
