@@ -278,6 +278,26 @@ def test_limb_controller_starts_bumpless_with_gravity_only(gravity):
     np.testing.assert_array_equal(controller.step(q, np.zeros(DESC.n_joints), now=0.001), 0.0)
 
 
+def test_limb_controller_restarted_on_a_running_robot_ramps_its_torque_in(gravity):
+    """Started at t > 0 (a restart while the watchdog damps the limb): the torque starts at what the joints
+    get and reaches the law within startup_ramp_s, with small steps; a start at t = 0 does not ramp."""
+    stiffness, damping = config_gains()
+    index = DESC.limb_index("right_arm")
+    q, qdot = DESC.home.copy(), np.zeros(DESC.n_joints)
+    applied = np.zeros(DESC.n_joints)
+    applied[index] = 0.3  # what the watchdog's damping gives
+    controller = LimbImpedance("right_arm", stiffness, damping, gravity=gravity, startup_ramp_s=0.2)
+    law_torque = gravity.compute(q, (False, False))[index]
+    assert np.abs(law_torque).max() > 1.0  # the step a restart without ramp would make
+    taus = [controller.step(q, qdot, 5.0 + 0.001 * k, applied).copy() for k in range(300)]
+    np.testing.assert_allclose(taus[0], 0.3, atol=1e-12)
+    np.testing.assert_allclose(taus[-1], law_torque, atol=1e-9)
+    steps = np.abs(np.diff(np.array(taus), axis=0)).max()
+    assert steps < 2 * np.abs(law_torque - 0.3).max() * 0.001 / 0.2
+    fresh = LimbImpedance("right_arm", stiffness, damping, gravity=gravity, startup_ramp_s=0.2)
+    np.testing.assert_allclose(fresh.step(q, qdot, 0.0, applied), law_torque, atol=1e-9)
+
+
 # ---- closed loop in MuJoCo ----------------------------------------------------------------------------------
 @pytest.mark.parametrize("damped_arm", [None, "right_arm"])
 def test_coman_stands_10_s_in_simulation_with_one_step_of_delay(damped_arm):

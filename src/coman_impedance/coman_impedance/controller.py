@@ -27,7 +27,8 @@ class LimbImpedance:
 
     def __init__(self, limb: str, stiffness: Mapping[str, float], damping: Mapping[str, float], *,
                  gravity_compensation: bool = True, contact_force_threshold: float = 40.0,
-                 contact_force_hysteresis: float = 20.0, setpoint_timeout_s: float = 0.1, gravity=None):
+                 contact_force_hysteresis: float = 20.0, setpoint_timeout_s: float = 0.1, startup_ramp_s: float = 0.2,
+                 gravity=None):
         desc = load_description()
         self.limb = limb
         self.joint_names = desc.limbs[limb]
@@ -44,6 +45,14 @@ class LimbImpedance:
         self.qdot = np.zeros(n)
         self.tau_gravity = np.zeros(n)
         self.now = 0.0
+        # Torque ramp-in at start (e.g. a restart while the bridge's watchdog damps this limb): blend from the
+        # torque the joints were getting to the law's, so the motor torque is continuous, not a step of g(q).
+        # Not at robot time 0: the simulation is held in its start posture until every limb answers, so there
+        # is no motion to be continuous with and the robot must get its full gravity torque from the first step.
+        self.startup_ramp_s = float(startup_ramp_s)
+        self._start_time: float | None = None
+        self._tau_at_start = np.zeros(n)
+        self._tau = np.zeros(n)
 
     def set_gain(self, joint: str, stiffness: float | None = None, damping: float | None = None) -> None:
         k = self.joint_names.index(joint)
@@ -61,9 +70,18 @@ class LimbImpedance:
     def offer_solution(self, names, position, velocity) -> str | None:
         return self.setpoint.offer(names, position, velocity, self.now)
 
-    def step(self, q_robot: np.ndarray, qdot_robot: np.ndarray, now: float) -> np.ndarray:
-        """The limb's torque for the robot's measured joints (29, project order) at robot time `now`."""
+    def step(self, q_robot: np.ndarray, qdot_robot: np.ndarray, now: float,
+             tau_applied_robot: np.ndarray | None = None) -> np.ndarray:
+        """The limb's torque for the robot's measured joints (29, project order) at robot time `now`.
+
+        `tau_applied_robot` (29): the torque the joints are getting now (/joint_states effort); the first call
+        records it and the output ramps from it to the law over `startup_ramp_s`.
+        """
         self.now = now
+        if self._start_time is None:
+            self._start_time = now if (now > 0.0 and tau_applied_robot is not None) else -np.inf
+            if tau_applied_robot is not None:
+                np.take(tau_applied_robot, self._index, out=self._tau_at_start)
         np.take(q_robot, self._index, out=self.q)
         np.take(qdot_robot, self._index, out=self.qdot)
         self.setpoint.start_from_measured(self.q)
@@ -73,5 +91,15 @@ class LimbImpedance:
             np.take(self.gravity.compute(q_robot, stance), self._index, out=self.tau_gravity)
         else:
             self.tau_gravity[:] = 0.0
-        return self.law.compute(self.q, self.qdot, self.setpoint.q_desired, self.setpoint.qdot_desired,
-                                self.tau_gravity)
+        tau = self.law.compute(self.q, self.qdot, self.setpoint.q_desired, self.setpoint.qdot_desired,
+                               self.tau_gravity)
+        elapsed = now - self._start_time
+        if elapsed < self.startup_ramp_s:
+            if elapsed < 0.0:  # the robot's clock went back (a new simulation): no ramp
+                self._start_time = -np.inf
+                return tau
+            s = elapsed / self.startup_ramp_s
+            np.multiply(tau, s, out=self._tau)
+            self._tau += (1.0 - s) * self._tau_at_start
+            return self._tau
+        return tau

@@ -56,13 +56,16 @@ class ImpedanceNode(Node):
         timeout = declare(self, "setpoint_timeout", 0.1,
                           "robot time (s) without /cartesian/solution after which q_d is held with qdot_d = 0",
                           low=0.001, high=10.0)
+        ramp = declare(self, "startup_ramp_s", 0.2, "at start, the torque ramps from what the joints get (the "
+                       "/joint_states effort) to the law over this robot time (s); 0 = no ramp",
+                       low=0.0, high=5.0, read_only=True)
         self.controller = LimbImpedance(limb, stiffness, damping, gravity_compensation=gravity_compensation,
                                         contact_force_threshold=threshold, contact_force_hysteresis=hysteresis,
-                                        setpoint_timeout_s=timeout)
+                                        setpoint_timeout_s=timeout, startup_ramp_s=ramp)
         self.add_on_set_parameters_callback(self._check_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
 
-        self._joint_states = JointStateReader(desc.joint_names)
+        self._joint_states = JointStateReader(desc.joint_names, fields=("position", "velocity", "effort"))
         self._command = make_joint_state(joints)
         self._setpoint_state = self.controller.setpoint.state
         self._publisher = self.create_publisher(JointState, f"/impedance/{limb}/command", QOS)
@@ -136,7 +139,8 @@ class ImpedanceNode(Node):
         stamp = msg.header.stamp
         values = self._joint_states.values
         controller = self.controller
-        tau = controller.step(values["position"], values["velocity"], stamp.sec + 1e-9 * stamp.nanosec)
+        tau = controller.step(values["position"], values["velocity"], stamp.sec + 1e-9 * stamp.nanosec,
+                              values["effort"])
         if not np.isfinite(tau).all():  # cannot happen with validated inputs; a NaN must never reach a motor
             self._warn.warn("nan", f"non-finite torque {tau.tolist()}; command withheld")
             return
