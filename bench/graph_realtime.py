@@ -73,7 +73,7 @@ def main():
     node.create_subscription(JointState, "/joint_states", on_js, qos)
     for limb in LIMBS:
         node.create_subscription(JointState, f"/impedance/{limb}/command", lambda m, k=limb: on_cmd(k, m), qos)
-    ex = make_executor()
+    ex = make_executor(ctx)
     ex.add_node(node)
     spinning = threading.Event()
     spinning.set()

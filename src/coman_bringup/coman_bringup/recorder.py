@@ -40,7 +40,7 @@ class Recorder:
                                           lambda m, k=limb: self._on_limb(k, m), qos)
         from coman_ros.run import make_executor
 
-        self.executor = make_executor()
+        self.executor = make_executor(self.context)
         self.executor.add_node(self.node)
         self._running = True
         self._thread = threading.Thread(target=self._spin, daemon=True)
@@ -52,7 +52,7 @@ class Recorder:
         try:
             while self._running and rclpy.ok(context=self.context):
                 self.executor.spin_once(timeout_sec=0.1)
-        except Exception:  # context shut down while spinning
+        except rclpy.executors.ExternalShutdownException:
             pass
 
     def _append(self, key, row):

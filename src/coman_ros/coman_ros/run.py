@@ -10,13 +10,16 @@ import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
 
-def make_executor():
-    """EventsExecutor (3x cheaper per message than SingleThreaded here); COMAN_EXECUTOR=single falls back."""
+def make_executor(context=None):
+    """EventsExecutor (3x cheaper per message than SingleThreaded here); COMAN_EXECUTOR=single falls back.
+
+    `context`: the rclpy context of the nodes it will spin (default: the global one).
+    """
     if os.environ.get("COMAN_EXECUTOR", "events") == "single":
-        return SingleThreadedExecutor()
+        return SingleThreadedExecutor(context=context)
     from rclpy.experimental import EventsExecutor
 
-    return EventsExecutor()
+    return EventsExecutor(context=context)
 
 
 def run_node(factory: Callable[[], "rclpy.node.Node"], args=None) -> int:
