@@ -26,11 +26,13 @@ def _run_dir(out: str | None, tag: str) -> Path:
     return path
 
 
-def start_robot(graph, mode: str, bridge_params: dict | None = None):
-    """The bridge and the five impedance processes (the robot, without the IK)."""
+def start_robot(graph, mode: str, bridge_params: dict | None = None, ik: bool = False, ik_params=None):
+    """The bridge and the five impedance processes (the robot), and the whole-body IK if `ik`."""
     graph.add_sim_bridge({"mode": mode, **(bridge_params or {})})
     for limb in LIMBS:
         graph.add_impedance(limb)
+    if ik:
+        graph.add_wbc(ik_params)
 
 
 def _stop_on_signals():
@@ -51,7 +53,7 @@ def cmd_up(args) -> int:
     run_dir = _run_dir(args.out, "up")
     stop = _stop_on_signals()
     with Graph(domain, run_dir) as graph:
-        start_robot(graph, args.mode, {"viewer": args.viewer})
+        start_robot(graph, args.mode, {"viewer": args.viewer}, ik=not args.no_ik)
         print(f"coman up: domain {domain}, logs in {run_dir / 'logs'}  (Ctrl-C stops everything)")
         last = None
         while not stop["flag"]:
@@ -62,6 +64,9 @@ def cmd_up(args) -> int:
             if not status["sim_bridge"]:
                 print("coman up: the bridge has stopped; stopping the graph")
                 break
+            if args.restart_ik and "wbc" in status and not status["wbc"]:
+                print("coman up: the IK stopped; restarting it (the robot stands on its impedance nodes)")
+                graph.restart("wbc")
             time.sleep(0.5)
         print("coman up: stopping ...")
     print("coman up: all processes stopped")
@@ -121,6 +126,8 @@ def main(argv=None) -> int:
     up = sub.add_parser("up", help="start the bridge and the impedance nodes; Ctrl-C stops them")
     up.add_argument("--mode", choices=("realtime", "lockstep"), default="realtime")
     up.add_argument("--viewer", action="store_true", help="open the MuJoCo viewer (needs a desktop)")
+    up.add_argument("--no-ik", action="store_true", help="the robot only: bridge and impedance nodes")
+    up.add_argument("--restart-ik", action="store_true", help="restart the IK whenever it dies")
     up.add_argument("--domain", type=int, default=None, help="ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID or 0)")
     up.add_argument("--out", default=None, help="where run folders go (default ./out)")
     up.set_defaults(func=cmd_up)

@@ -108,6 +108,9 @@ class Graph:
         return self.add(f"impedance_{limb}", "impedance_node", params_files, {"limb": limb, **(params or {})},
                         namespace="/impedance", node_name=limb)
 
+    def add_wbc(self, params=None, params_files=("wbc.yaml",)) -> NodeProcess:
+        return self.add("wbc", "wbc_node", params_files, params)
+
     def restart(self, name: str) -> NodeProcess:
         old = self.nodes[name]
         old.stop()
