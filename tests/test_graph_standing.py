@@ -10,7 +10,7 @@ import pytest
 from coman_bringup.cli import start_robot
 from coman_bringup.recorder import Recorder
 from coman_bringup.report import stand_summary
-from coman_bringup.scenario import joint_series, limb_series, wait_sim_time
+from coman_bringup.scenario import graph_without, joint_series, limb_series, wait_sim_time
 from coman_description import load_description
 from coman_sim_bridge.watchdog import damping_gains
 
@@ -82,12 +82,3 @@ def test_killed_arm_goes_on_damping_within_20ms_and_restart_resumes_without_torq
     summary = stand_summary(recorder, wall_time_s=1.0)
     assert summary["fell"] is False and summary["pelvis_height_drop_mm"] < 10.0
 
-
-class graph_without:
-    """The graph's status minus a process we killed on purpose (wait_sim_time stops on dead processes)."""
-
-    def __init__(self, graph, name):
-        self._graph, self._name = graph, name
-
-    def status(self):
-        return {n: ok for n, ok in self._graph.status().items() if n != self._name}

@@ -19,8 +19,8 @@ def _tilt(quat_xyzw: np.ndarray) -> np.ndarray:
     return np.arccos(np.clip(zz, -1.0, 1.0))
 
 
-def sole_positions(joint_states: np.ndarray, odom: np.ndarray, frames=("l_sole", "r_sole")) -> dict:
-    """World positions of the soles at the odometry stamps (joint states matched by nearest stamp)."""
+def frame_positions(joint_states: np.ndarray, odom: np.ndarray, frames=("l_sole", "r_sole")) -> dict:
+    """World positions of URDF frames at the odometry stamps (joint states matched by nearest stamp)."""
     import pinocchio as pin
 
     desc = load_description()
@@ -47,7 +47,7 @@ def stand_summary(rec, wall_time_s: float, extra: dict | None = None) -> dict:
         return {"fell": None, "error": "no data recorded", **(extra or {})}
     z = odom[:, 3]
     tilt = _tilt(odom[:, 4:8])
-    soles = sole_positions(js, odom[:: max(1, len(odom) // 2000)])
+    soles = frame_positions(js, odom[:: max(1, len(odom) // 2000)])
     slip = max(float(np.max(np.linalg.norm(p[:, :2] - p[0, :2], axis=1))) for p in soles.values())
     sim_time = float(odom[-1, 0] - odom[0, 0])
     drop = float(z[0] - z.min())

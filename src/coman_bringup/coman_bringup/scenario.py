@@ -29,3 +29,13 @@ def joint_series(rec):
     n = load_description().n_joints
     a = rec.array("joint_states")
     return a[:, 0], a[:, 1:1 + n], a[:, 1 + n:1 + 2 * n], a[:, 1 + 2 * n:1 + 3 * n]
+
+
+class graph_without:
+    """A graph's status without a process stopped on purpose (wait_sim_time gives up when a process dies)."""
+
+    def __init__(self, graph, name: str):
+        self._graph, self._name = graph, name
+
+    def status(self) -> dict[str, bool]:
+        return {n: ok for n, ok in self._graph.status().items() if n != self._name}

@@ -1,0 +1,149 @@
+"""The whole-body IK in the real graph: bridge + five impedance processes + wbc_node, over DDS, lockstep."""
+from __future__ import annotations
+
+import threading
+import time
+
+import numpy as np
+import pytest
+from geometry_msgs.msg import PoseStamped
+from rclpy.qos import QoSProfile
+from sensor_msgs.msg import JointState
+
+from coman_bringup.cli import start_robot
+from coman_bringup.recorder import Recorder
+from coman_bringup.report import frame_positions, stand_summary
+from coman_bringup.scenario import graph_without, limb_series, wait_sim_time
+from coman_description import LIMBS, load_description
+
+DESC = load_description()
+
+
+class Probe:
+    """The test's own rclpy node: the latest r_wrist reference and IK solution, and a reference publisher."""
+
+    def __init__(self, node):
+        self.node = node
+        self.current = None
+        self.solutions = []
+        qos = QoSProfile(depth=10)
+        node.create_subscription(PoseStamped, "/cartesian/r_wrist/current_reference", self._on_ref, qos)
+        node.create_subscription(JointState, "/cartesian/solution", self._on_solution, qos)
+        self.reference = node.create_publisher(PoseStamped, "/cartesian/r_wrist/reference", qos)
+        from coman_ros.run import make_executor
+
+        self._executor = make_executor(node.context)
+        self._executor.add_node(node)
+        self._running = True
+        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self._thread.start()
+
+    def _spin(self):
+        while self._running:
+            self._executor.spin_once(timeout_sec=0.05)
+
+    def _on_ref(self, msg):
+        self.current = msg
+
+    def _on_solution(self, msg):
+        self.solutions.append((msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec, np.array(msg.position)))
+
+    def wait(self, predicate, timeout_s):
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline and not predicate():
+            time.sleep(0.02)
+        return predicate()
+
+    def send(self, pose: PoseStamped):
+        assert self.wait(lambda: self.reference.get_subscription_count() > 0, 10.0)
+        self.reference.publish(pose)
+
+    def close(self):
+        self._running = False
+        self._thread.join(timeout=2.0)
+
+
+@pytest.fixture
+def recorder(graph):
+    rec = Recorder(graph.domain_id)
+    yield rec
+    rec.close()
+
+
+@pytest.fixture
+def probe(ros_node):
+    p = Probe(ros_node)
+    yield p
+    p.close()
+
+
+def _shifted(msg: PoseStamped, dx=0.0, dy=0.0, dz=0.0) -> PoseStamped:
+    out = PoseStamped()
+    out.header.frame_id = "world"
+    out.pose.position.x = msg.pose.position.x + dx
+    out.pose.position.y = msg.pose.position.y + dy
+    out.pose.position.z = msg.pose.position.z + dz
+    out.pose.orientation = msg.pose.orientation
+    return out
+
+
+def test_right_wrist_reference_10cm_away_is_reached_within_2mm_while_standing(graph, recorder, probe):
+    start_robot(graph, "lockstep", ik=True)
+    assert probe.wait(lambda: probe.current is not None, 120.0), "no current_reference from the IK"
+    t0 = recorder.latest_joint_stamp
+    start = probe.current
+    probe.send(_shifted(start, dx=0.10))
+    assert wait_sim_time(recorder, graph, t0 + 4.0, timeout_s=240.0)
+    js, odom = recorder.array("joint_states"), recorder.array("odom")
+    wrist = frame_positions(js, odom[odom[:, 0] >= t0 - 0.01], frames=("r_wrist",))["r_wrist"]
+    displacement = wrist[-1] - wrist[0]
+    assert np.linalg.norm(displacement - [0.10, 0.0, 0.0]) < 2e-3, displacement
+    summary = stand_summary(recorder, wall_time_s=1.0)
+    assert summary["fell"] is False and summary["pelvis_height_drop_mm"] < 10.0
+    assert summary["max_foot_slip_mm"] < 2.0
+
+
+def test_bad_references_are_rejected_and_change_nothing(graph, recorder, probe):
+    start_robot(graph, "lockstep", ik=True)
+    assert probe.wait(lambda: probe.current is not None, 120.0)
+    good = probe.current
+    bad = []
+    nan = _shifted(good, dx=float("nan"))
+    bad.append(nan)
+    unknown = _shifted(good, dx=0.05)
+    unknown.header.frame_id = "no_such_frame"
+    bad.append(unknown)
+    not_unit = _shifted(good, dx=0.05)
+    not_unit.pose.orientation.w = 2.0
+    bad.append(not_unit)
+    t0 = recorder.latest_joint_stamp
+    for msg in bad:
+        probe.send(msg)
+    assert wait_sim_time(recorder, graph, t0 + 1.5, timeout_s=120.0)
+    assert all(graph.status().values())
+    recent = np.array([q for t, q in probe.solutions if t >= t0])
+    assert len(recent) > 10 and np.isfinite(recent).all()
+    assert np.abs(recent - recent[0]).max() < 1e-4  # q_d did not move
+    log = graph.nodes["wbc"].log_path.read_text()
+    assert "NaN" in log and "no_such_frame" in log and "quaternion" in log
+
+
+def test_killing_the_ik_leaves_the_robot_standing_and_a_restart_does_not_jump(graph, recorder, probe):
+    start_robot(graph, "lockstep", ik=True)
+    assert probe.wait(lambda: probe.current is not None, 120.0)
+    probe.send(_shifted(probe.current, dx=0.08))
+    t0 = recorder.latest_joint_stamp
+    assert wait_sim_time(recorder, graph, t0 + 0.3, timeout_s=120.0)  # mid-motion
+    graph.nodes["wbc"].kill()
+    killed_at = recorder.latest_joint_stamp
+    assert wait_sim_time(recorder, graph_without(graph, "wbc"), killed_at + 2.0, timeout_s=120.0)
+    held = {limb: limb_series(recorder, limb)[1][-1] for limb in LIMBS}
+    n_before = len(probe.solutions)
+    graph.restart("wbc")
+    assert probe.wait(lambda: len(probe.solutions) > n_before, 60.0), "the restarted IK published nothing"
+    first = probe.solutions[n_before][1]
+    jump = max(np.abs(first[DESC.limb_index(limb)] - held[limb]).max() for limb in LIMBS)
+    assert jump < 1e-3
+    summary = stand_summary(recorder, wall_time_s=1.0)
+    assert summary["fell"] is False and summary["pelvis_height_drop_mm"] < 10.0
+
