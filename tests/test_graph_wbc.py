@@ -147,3 +147,32 @@ def test_killing_the_ik_leaves_the_robot_standing_and_a_restart_does_not_jump(gr
     summary = stand_summary(recorder, wall_time_s=1.0)
     assert summary["fell"] is False and summary["pelvis_height_drop_mm"] < 10.0
 
+
+
+def test_parameters_change_online_within_their_ranges(graph, recorder, probe):
+    from rclpy.parameter import Parameter
+    from rclpy.parameter_client import AsyncParameterClient
+
+    start_robot(graph, "lockstep", ik=True)
+    assert probe.wait(lambda: probe.current is not None, 120.0)
+    client = AsyncParameterClient(probe.node, "/wbc")
+    assert client.wait_for_services(timeout_sec=10.0)
+
+    def set_one(name, value):
+        future = client.set_parameters([Parameter(name, value=value)])
+        assert probe.wait(future.done, 10.0)
+        return future.result().results[0]
+
+    assert set_one("posture_beta", 0.5).successful
+    assert not set_one("posture_beta", 1.5).successful  # out of [0, 1]
+    assert not set_one("swing_foot", "left_hand").successful
+    assert not set_one("rate", 5000.0).successful
+    assert set_one("r_wrist.lambda", 0.5).successful
+    future = client.get_parameters(["posture_beta", "r_wrist.lambda"])
+    assert probe.wait(future.done, 10.0)
+    assert [v.double_value for v in future.result().values] == [0.5, 0.5]
+    t0 = recorder.latest_joint_stamp
+    assert wait_sim_time(recorder, graph, t0 + 1.0, timeout_s=120.0)
+    assert all(graph.status().values())
+    summary = stand_summary(recorder, wall_time_s=1.0)
+    assert summary["fell"] is False
