@@ -8,7 +8,7 @@ import pytest
 
 from coman_wbc import (Cartesian, CoM, Contact, HierarchicalSolver, JointLimits, LinearConstraint, MinimumEffort,
                        Postural, RobotModel, SolverSettings, Stack, VelocityLimits)
-from conftest import near_home, random_configuration
+from conftest import near_home
 
 DT = 1e-3
 

@@ -168,7 +168,6 @@ def test_min_effort_step_descends_the_effort(model):
 
 def test_anchored_posture_velocity_keeps_the_feet(model):
     """With anchors, the posture's desired velocity v is contact-consistent: J_foot v = 0."""
-    from coman_wbc import Contact
     rng = np.random.default_rng(6)
     for frames in (["l_sole"], ["l_sole", "r_sole"]):
         task = Postural(weighting="mass", gain=0.1, anchors=frames)

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import random
 import signal
 import sys
 import time
@@ -74,49 +73,9 @@ def cmd_up(args) -> int:
 
 
 def cmd_demo(args) -> int:
-    from coman_bringup.env import apply_to_this_process
-    from coman_bringup.processes import Graph
-    from coman_bringup.recorder import Recorder
-    from coman_bringup.report import plot_stand, stand_summary, write_summary
+    from coman_bringup.demo import run_demo
 
-    domain = args.domain if args.domain is not None else random.randint(30, 90)
-    run_dir = _run_dir(args.out, "demo")
-    apply_to_this_process(domain, run_dir / "ros_logs")
-    stop = _stop_on_signals()
-    print(f"coman demo: headless, lockstep, {args.duration:.1f} s of simulated standing; domain {domain}; "
-          f"output {run_dir}")
-    with Graph(domain, run_dir) as graph:
-        rec = Recorder(domain)
-        try:
-            start_robot(graph, "lockstep")
-            if not rec.wait_for(lambda: rec.latest_joint_stamp > 0.0, timeout_s=60.0):
-                print("coman demo: the simulation did not start (are all limbs up?); see the logs in",
-                      run_dir / "logs")
-                return 1
-            wall_start = time.monotonic()
-            next_report = 1.0
-            while rec.latest_joint_stamp < args.duration and not stop["flag"]:
-                dead = [n for n, ok in graph.status().items() if not ok]
-                if dead:
-                    print(f"coman demo: process(es) died: {', '.join(dead)}; see {run_dir / 'logs'}")
-                    break
-                if rec.latest_joint_stamp >= next_report:
-                    elapsed = time.monotonic() - wall_start
-                    print(f"  t = {rec.latest_joint_stamp:5.1f} s sim, {elapsed:5.1f} s wall", flush=True)
-                    next_report += 1.0
-                time.sleep(0.05)
-            wall = time.monotonic() - wall_start
-        finally:
-            graph.stop_all()
-            rec.close()
-    summary = stand_summary(rec, wall, {"run_dir": str(run_dir), "domain_id": domain})
-    write_summary(run_dir, summary)
-    plots = plot_stand(rec, run_dir)
-    print("coman demo: summary")
-    for k, v in summary.items():
-        print(f"  {k:24s} {v}")
-    print("  plots: " + ", ".join(p.name for p in plots))
-    return 0 if summary.get("fell") is False else 1
+    return run_demo(args)
 
 
 def main(argv=None) -> int:
@@ -135,6 +94,7 @@ def main(argv=None) -> int:
     demo.add_argument("--duration", type=float, default=10.0, help="simulated seconds")
     demo.add_argument("--domain", type=int, default=None, help="ROS_DOMAIN_ID (default: a random free-ish id)")
     demo.add_argument("--out", default=None, help="where run folders go (default ./out)")
+    demo.add_argument("--no-ik", action="store_true", help="the robot only: bridge and impedance nodes")
     demo.set_defaults(func=cmd_demo)
     args = parser.parse_args(argv)
     return args.func(args)
