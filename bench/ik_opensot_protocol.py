@@ -1,6 +1,6 @@
 """OpenSoT's IK benchmark protocol on our COMAN (issue 3): our stacks L1-L4 and the paper's, pink and mink on L1.
 
-    .venv/bin/python bench/ik_opensot_protocol.py [--seed 3] [--goals 30] [--steps 1000] [--quick]
+    .venv/bin/python bench/ik_opensot_protocol.py [--seed 0] [--goals 30] [--steps 1000] [--quick] [--markdown]
 
 Protocol (OpenSoT's published one, on this robot): 30 right-wrist goals = the homing pose's r_wrist position +
 U(-0.2, 0.2) m per axis (fixed seed), position only (orientation free); dt = 0.01 s; lambda 0.1 (wrists, CoM),
@@ -136,10 +136,11 @@ def us(x, p=None):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--seed", type=int, default=3, help="seed of the goals (default 3: issue 3)")
+    ap.add_argument("--seed", type=int, default=0, help="seed of the goals (numpy default_rng; default 0)")
     ap.add_argument("--goals", type=int, default=N_GOALS)
     ap.add_argument("--steps", type=int, default=STEPS)
     ap.add_argument("--quick", action="store_true", help="5 goals, 300 steps (a smoke run, not the protocol)")
+    ap.add_argument("--markdown", action="store_true", help="print the table in Markdown too (docs/benchmarks.md)")
     ap.add_argument("--only", default="", help="comma list of rows, e.g. L1,pink:daqp (default: all)")
     args = ap.parse_args()
     if args.quick:
@@ -157,7 +158,8 @@ def main():
     q0 = rm.home_configuration()
     ev = Evaluator(rm, q0)
     goals = make_goals(ev.p_r0, args.seed, args.goals)
-    names = ["L1", "L2", "L3", "L4", "paper", "L4/caps", "L4/mu", "pink:daqp", "pink:proxqp", "mink:daqp", "mink:proxqp"]
+    names = ["L1", "L2", "L3", "L4", "paper", "L4/caps", "L4/mu",
+             "pink:daqp", "pink:proxqp", "mink:daqp", "mink:proxqp"]
     if args.only:
         names = [n for n in args.only.split(",") if n]
     runners, skipped = make_runners(rm, names, log)
@@ -189,6 +191,9 @@ def main():
     print(head)
     print("-" * len(head))
     notes = []
+    md = ["| stack | IK | levels | success | at best | err median | err max | steps to 1 mm | QP median / p99 | "
+          "tick median / p99 | tick moving | tick / ours L1 | QP / ours L1 | failed steps | retried steps | held | "
+          "feet drift max |", "|" + "---|" * 17]
     for r in runners:
         d = rec[id(r)]
         ref = best[REF_SET.get(r.name, "feet") if r.label == "ours" else "feet"]["error"]
@@ -215,6 +220,12 @@ def main():
               f"{(int(np.median(hits)) if len(hits) else -1):5d} {us(qp):6.0f}/{us(qp, 99):6.0f} "
               f"{us(tick):6.0f}/{us(tick, 99):6.0f} {us(tick[:, :MOVING]):7.0f} {ratio} {qratio} "
               f"{r.failures:4d} {r.retries:5d} {int(held.sum()):5d} {feet * 1e3:6.3f}")
+        md.append(f"| {r.name} | {ik} | {r.levels} | {raw}/{n} | {int(at_best.sum())}/{n} | "
+                  f"{np.median(err) * 1e3:.3f} | {err.max() * 1e3:.3f} | "
+                  f"{(int(np.median(hits)) if len(hits) else '-')} | {us(qp):.0f} / "
+                  f"{us(qp, 99):.0f} | {us(tick):.0f} / {us(tick, 99):.0f} | {us(tick[:, :MOVING]):.0f} | "
+                  f"{ratio.strip()} | {qratio.strip()} | {r.failures} | {r.retries if r.label == 'ours' else '-'} | "
+                  f"{int(held.sum())} | {feet * 1e3:.3f} |")
         if r.label == "ours" and r.name in ("L3", "L4") and not r.tag:
             com = max(x["com"] for x in d["drift"])
             lw = max(x["l_wrist_pos"] for x in d["drift"])
@@ -238,12 +249,15 @@ def main():
         if peers:
             fastest = min(peers, key=lambda r: us(rec[id(r)]["tick"]))
             t_f = us(rec[id(fastest)]["tick"])
+            met = "MET" if base_tick <= 0.5 * t_f else "NOT MET"
             print(f"target L1 tick <= half of the fastest peer ({fastest.label}:{fastest.solver} {t_f:.0f} us): "
-                  f"ours {base_tick:.0f} us = {base_tick / t_f:.2f}x -> {'MET' if base_tick <= 0.5 * t_f else 'NOT MET'}")
+                  f"ours {base_tick:.0f} us = {base_tick / t_f:.2f}x -> {met}")
     l4 = next((r for r in runners if r.label == "ours" and r.name == "L4" and not r.tag), None)
     if l4 is not None:
         t4 = us(rec[id(l4)]["tick"])
         print(f"target L4 tick median <= 250 us: {t4:.0f} us -> {'MET' if t4 <= 250 else 'NOT MET'}")
+    if args.markdown:
+        print("\n" + "\n".join(md))
     print(machine())
     print(f"total {time.perf_counter() - t_all:.0f} s")
     return 0

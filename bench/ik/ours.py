@@ -3,9 +3,10 @@
 Tasks: r_wrist = the position rows [x, y, z] of a Cartesian task (orientation free), l_wrist = a full
 Cartesian task held at its start pose, com = the 3-D CoM held, postural = the joint rows of an identity-weighted
 postural task (like pink's and mink's PostureTask, the floating base is not in it), reference = the homing
-posture. Regularisation mu = 1e-6 (the library's default) unless a variant says otherwise. Gains: lambda 0.1 (wrists, CoM), 0.01 (postural); b = -(lambda/dt) e, i.e. OpenSoT's lambda on the
-step dq. Constraints: both soles (Contact, drift correction gain 1, uncapped: see CONTACT_CAP), joint limits (gain 1), velocity limits
-(URDF, alpha 1 on every level: no velocity allocation; base 1 m/s, 2 rad/s in the base frame).
+posture. Regularisation mu = 1e-6 (the library's default) unless a variant says otherwise. Gains: lambda 0.1
+(wrists, CoM), 0.01 (postural); b = -(lambda/dt) e, i.e. OpenSoT's lambda on the step dq. Constraints: both soles
+(Contact, drift correction gain 1, uncapped: see CONTACT_CAP), joint limits (gain 1), velocity limits (URDF,
+alpha 1 on every level: no velocity allocation; base 1 m/s, 2 rad/s in the base frame).
 """
 from __future__ import annotations
 
