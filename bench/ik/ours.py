@@ -5,7 +5,7 @@ Cartesian task held at its start pose, com = the 3-D CoM held, postural = the jo
 postural task (like pink's and mink's PostureTask, the floating base is not in it), reference = the homing
 posture. Regularisation mu = 1e-6 (the library's default) unless a variant says otherwise. Gains: lambda 0.1
 (wrists, CoM), 0.01 (postural); b = -(lambda/dt) e, i.e. OpenSoT's lambda on the step dq. Constraints: both soles
-(Contact, drift correction gain 1, uncapped: see CONTACT_CAP), joint limits (gain 1), velocity limits (URDF,
+(Contact, drift correction gain 1, the library's per-tick caps: see CONTACT_CAP), joint limits (gain 1), velocity limits (URDF,
 alpha 1 on every level: no velocity allocation; base 1 m/s, 2 rad/s in the base frame).
 """
 from __future__ import annotations
@@ -19,12 +19,11 @@ from coman_wbc import (Cartesian, CoM, Contact, JointLimits, Postural, RobotMode
 
 from .protocol import BASE_ANGULAR, BASE_LINEAR, DT, FEET, LAMBDA_POSTURE, LAMBDA_TASK, MU
 
-# Contact drift correction e = -(gain/dt) [p - p_c; log3(R R_c^T)], capped by coman_wbc at max_linear (m/s) /
-# max_angular (rad/s). The default caps 0.01 / 0.05 allow at most 0.1 mm (0.5 mrad) of correction per tick at
-# dt = 0.01, less than the second-order drift of one tick near the velocity limits (measured 0.1-0.25 mm), so the
-# feet walked away by 23-65 mm in 1000 steps on L2-L4 and the paper's stack. The protocol's runs lift the caps
-# (CONTACT_CAP, m/s and rad/s), like pink's and mink's foot equality rows J dq = -e; None keeps the defaults.
-CONTACT_CAP = 1e3
+# Contact drift correction e = -(gain/dt) [p - p_c; log3(R R_c^T)], capped by coman_wbc per tick at
+# max_linear_step (m) / max_angular_step (rad). The library's earlier caps were velocities (0.01 m/s, 0.05 rad/s):
+# at dt = 0.01 only 0.1 mm per tick, and the feet walked 23-65 mm in 1000 steps on L2-L4. CONTACT_CAP = None keeps
+# the library's defaults (1 mm, 10 mrad per tick); a number sets both caps (per tick) for a comparison run.
+CONTACT_CAP = None
 
 STACKS = {
     "L1": "(0.1 l_wrist + r_wrist + com + 1e-4 postural)",
@@ -52,7 +51,7 @@ def build_stack(name: str, nv: int, cap=CONTACT_CAP) -> Stack:
 def contact(cap=CONTACT_CAP):
     c = Contact(list(FEET))
     if cap is not None:
-        c.max_linear = c.max_angular = float(cap)
+        c.max_linear_step = c.max_angular_step = float(cap)
     return c
 
 
@@ -74,7 +73,7 @@ class OursRunner:
             self.ik.set_active("swing_foot", False)
             if cap is not None:
                 c = self.ik.constraint("contacts")
-                c.max_linear = c.max_angular = float(cap)
+                c.max_linear_step = c.max_angular_step = float(cap)
             self.ik.reset()
         else:
             self.ik = WholeBodyIK(build_stack(name, model.nv, cap), model,

@@ -6,7 +6,9 @@ lambda) the placement stored when the contact was set is tracked, e = -(gain/dt)
 removes the second-order drift of integrating q_d open loop: measured on the 10 cm reach of the right wrist
 (Table I gains, 1 ms ticks) the feet drift 0.39 mm with gain 0, 26 um with 0.1, 4 um with 1. The right-hand
 side is then not exactly 0, so qdot = 0 is feasible only up to that drift-sized term; the correction is capped
-at `max_linear` (m/s) / `max_angular` (rad/s). WholeBodyIK re-anchors the contacts where the feet are whenever
+per tick at `max_linear_step` (m) / `max_angular_step` (rad), i.e. at max_step/dt as a velocity: a cap in m/s
+would let the feet walk when the tick is long (0.01 m/s at dt = 0.01 is 0.1 mm per tick, less than one tick's
+second-order drift near the velocity limits: the feet walked 23-65 mm over 1000 steps in bench/ik_opensot_protocol). WholeBodyIK re-anchors the contacts where the feet are whenever
 it is re-seeded with a configuration (reset, tick(q, ...)).
 Double support: `Contact(["l_sole", "r_sole"])`; single support: `set_frames(["l_sole"])` (a structural
 change: the solver re-sizes its QPs once).
@@ -23,12 +25,12 @@ class Contact(EqualityConstraint):
     type_name = "contact"
 
     def __init__(self, frames=("l_sole", "r_sole"), name: str = "contacts", gain: float = 1.0,
-                 max_linear: float = 0.01, max_angular: float = 0.05):
+                 max_linear_step: float = 1e-3, max_angular_step: float = 1e-2):
         super().__init__(name)
         self.frames = tuple(frames)
         self.gain = float(gain)
-        self.max_linear = float(max_linear)    # m/s, cap of the drift correction
-        self.max_angular = float(max_angular)  # rad/s
+        self.max_linear_step = float(max_linear_step)    # m per tick, cap of the drift correction
+        self.max_angular_step = float(max_angular_step)  # rad per tick
         self._placements: dict[str, pin.SE3] = {}
 
     def _bind(self, model):
@@ -61,14 +63,15 @@ class Contact(EqualityConstraint):
                 lin = k_dt * (oMf.translation - ref.translation)
                 ang = k_dt * pin.log3(oMf.rotation @ ref.rotation.T)
                 n_lin, n_ang = np.sqrt(lin @ lin), np.sqrt(ang @ ang)
-                e[6 * k:6 * k + 3] = lin if n_lin <= self.max_linear else lin * (self.max_linear / n_lin)
-                e[6 * k + 3:6 * k + 6] = ang if n_ang <= self.max_angular else ang * (self.max_angular / n_ang)
+                cap_lin, cap_ang = self.max_linear_step / dt, self.max_angular_step / dt
+                e[6 * k:6 * k + 3] = lin if n_lin <= cap_lin else lin * (cap_lin / n_lin)
+                e[6 * k + 3:6 * k + 6] = ang if n_ang <= cap_ang else ang * (cap_ang / n_ang)
             else:
                 e[6 * k:6 * k + 6] = 0.0
 
     def parameters(self):
         return {"type": self.type_name, "frames": list(self.frames), "gain": self.gain,
-                "max_linear": self.max_linear, "max_angular": self.max_angular}
+                "max_linear_step": self.max_linear_step, "max_angular_step": self.max_angular_step}
 
 
 class LinearConstraint(InequalityConstraint):
