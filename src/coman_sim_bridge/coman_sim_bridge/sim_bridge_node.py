@@ -1,0 +1,398 @@
+"""sim_bridge: the MuJoCo COMAN on the ROS graph, standing in for the robot's hardware (docs/interfaces.md).
+
+A thin adapter around `Simulation` and `LimbWatchdog`. One thread does everything: the loop steps the physics
+and, whenever it has to wait (for the wall clock in realtime mode, for the limbs' commands in lockstep mode),
+it waits inside `executor.spin_once`, so the commands are handled exactly there and need no locking.
+No ROS timer drives the simulation: rcl timers skip missed periods, so sim time comes from a step counter
+and, in realtime mode, from the wall clock.
+"""
+from __future__ import annotations
+
+import gc
+import math
+import sys
+import time
+
+import numpy as np
+import rclpy
+from geometry_msgs.msg import WrenchStamped
+from nav_msgs.msg import Odometry
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rcl_interfaces.msg import SetParametersResult
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import Imu, JointState
+
+from coman_description import FT_SENSORS, IMU_FRAME, LIMBS, load_description
+from coman_ros.joint_state import JointStateReader, make_joint_state
+from coman_ros.params import check_choice, declare
+from coman_ros.run import make_executor
+from coman_ros.throttle import ThrottledLogger
+from coman_sim_bridge.model import BASE_BODY
+from coman_sim_bridge.simulation import Simulation
+from coman_sim_bridge.stats import StepTimer
+from coman_sim_bridge.watchdog import LimbWatchdog, damping_gains
+
+MODES = ("realtime", "lockstep")
+POSTURES = ("home",)
+HOLD_PUBLISH_PERIOD_S = 0.01  # /joint_states at 100 Hz while held at t = 0 (interfaces.md)
+HOLD_REPORT_PERIOD_S = 5.0
+VIEWER_PERIOD_S = 1.0 / 60.0
+NS = 1_000_000_000
+
+
+def _stamp_ns(stamp) -> int:
+    return stamp.sec * NS + stamp.nanosec
+
+
+def _set_stamp(header, t_ns: int) -> None:
+    header.stamp.sec, header.stamp.nanosec = divmod(t_ns, NS)
+
+
+class _Outputs:
+    """The bridge's messages, built once; `publish` overwrites their values in place."""
+
+    def __init__(self, node: Node, description):
+        self.joint_states = make_joint_state(description.joint_names)
+        self.imu = Imu()
+        self.imu.header.frame_id = IMU_FRAME
+        self.wrenches = {}
+        for name, frame in FT_SENSORS.items():
+            msg = WrenchStamped()
+            msg.header.frame_id = frame
+            self.wrenches[name] = msg
+        self.odom = Odometry()
+        self.odom.header.frame_id = "world"
+        self.odom.child_frame_id = BASE_BODY
+        self.clock = Clock()
+        self.joint_states_pub = node.create_publisher(JointState, "/joint_states", 1)
+        self.imu_pub = node.create_publisher(Imu, "/imu/data", 1)
+        self.wrench_pubs = {name: node.create_publisher(WrenchStamped, f"/ft/{name}", 1) for name in FT_SENSORS}
+        self.odom_pub = node.create_publisher(Odometry, "/ground_truth/odom", 1)
+        self.clock_pub = node.create_publisher(Clock, "/clock", 1)
+
+    def publish(self, sim: Simulation, with_clock: bool) -> None:
+        t_ns = sim.time_ns
+        js = self.joint_states
+        _set_stamp(js.header, t_ns)
+        js.position, js.velocity, js.effort = sim.q, sim.qdot, sim.tau
+        self.joint_states_pub.publish(js)
+
+        quat, gyro, acc = sim.imu()
+        imu = self.imu
+        _set_stamp(imu.header, t_ns)
+        o, w, a = imu.orientation, imu.angular_velocity, imu.linear_acceleration
+        o.w, o.x, o.y, o.z = quat
+        w.x, w.y, w.z = gyro
+        a.x, a.y, a.z = acc
+        self.imu_pub.publish(imu)
+
+        for name, msg in self.wrenches.items():
+            wrench = sim.wrench(name)
+            _set_stamp(msg.header, t_ns)
+            f, tq = msg.wrench.force, msg.wrench.torque
+            f.x, f.y, f.z, tq.x, tq.y, tq.z = wrench
+            self.wrench_pubs[name].publish(msg)
+
+        pose, twist = sim.base_pose(), sim.base_twist()
+        odom = self.odom
+        _set_stamp(odom.header, t_ns)
+        p, o = odom.pose.pose.position, odom.pose.pose.orientation
+        p.x, p.y, p.z, o.w, o.x, o.y, o.z = pose
+        v, w = odom.twist.twist.linear, odom.twist.twist.angular
+        v.x, v.y, v.z, w.x, w.y, w.z = twist
+        self.odom_pub.publish(odom)
+
+        if with_clock:
+            self.clock.clock.sec, self.clock.clock.nanosec = divmod(t_ns, NS)
+            self.clock_pub.publish(self.clock)
+
+
+class SimBridge(Node):
+    def __init__(self):
+        super().__init__("sim_bridge")
+        self.description = desc = load_description()
+        self.mode = declare(self, "mode", "realtime", "realtime: paced to the wall clock; lockstep: each step waits "
+                            "for every live limb's command answering the last state", choices=MODES)
+        self.lockstep_timeout_s = declare(self, "lockstep_timeout_s", 0.05, "lockstep: longest wall-time wait for "
+                                          "the live limbs' commands before stepping anyway [s]", low=0.001, high=10.0)
+        self.watchdog_timeout_s = declare(self, "watchdog_timeout_s", 0.02, "a limb whose latest command is older "
+                                          "than this (sim time) gets damping only [s]", low=0.001, high=10.0)
+        self.clock_every_steps = declare(self, "clock_every_steps", 10, "publish /clock every this many steps",
+                                         low=1, high=1000)
+        self.max_catchup_steps = declare(self, "max_catchup_steps", 20, "realtime: most steps taken at once to "
+                                         "catch up with the wall clock; a larger lag is dropped", low=1, high=1000)
+        self.rtf_log_period_s = declare(self, "rtf_log_period_s", 5.0, "wall time between real-time factor log "
+                                        "lines [s]", low=0.5, high=3600.0)
+        self.duration_s = declare(self, "duration_s", 0.0, "exit cleanly after this much sim time (0: run forever) "
+                                  "[s]", low=0.0, high=1.0e6, read_only=True)
+        posture = declare(self, "initial_posture", "home", "posture the simulation starts (and is held) in",
+                          choices=POSTURES, read_only=True)
+        viewer = declare(self, "viewer", False, "open the MuJoCo viewer (needs a display)", read_only=True)
+        video = declare(self, "video", "", "write an MP4 of the run to this path ('' = off); rendered in its own "
+                        "process", read_only=True)
+        video_fps = declare(self, "video_fps", 30, "frames per second of sim time in the video", low=1, high=120,
+                            read_only=True)
+        for name, value, choices in (("mode", self.mode, MODES), ("initial_posture", posture, POSTURES)):
+            if value not in choices:
+                raise ValueError(f"{name}={value!r} is not one of {', '.join(choices)}")
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+
+        self.sim = Simulation(description=desc)
+        self.sim.reset(desc.home if posture == "home" else None)
+        self.damping = damping_gains(desc, self.sim.dt)
+        self.watchdog = LimbWatchdog({limb: desc.limb_index(limb) for limb in LIMBS}, self.damping,
+                                     self.watchdog_timeout_s)
+        n = desc.n_joints
+        self._commanded = np.zeros(n)  # latest valid command per joint
+        self._torque = np.zeros(n)  # what the watchdog lets through, before clamping
+        self._limb_index = {limb: desc.limb_index(limb) for limb in LIMBS}
+        self._readers = {limb: JointStateReader(desc.limbs[limb], fields=("effort",)) for limb in LIMBS}
+        self._accepted_names = dict.fromkeys(LIMBS)  # last name list that passed the limb check, per limb
+        self._latest_stamp_ns = dict.fromkeys(LIMBS, -1)
+        self._callbacks = 0
+        self._warn = ThrottledLogger(self.get_logger())
+        self.outputs = _Outputs(self, desc)
+        for limb in LIMBS:
+            self.create_subscription(JointState, f"/impedance/{limb}/command",
+                                     lambda msg, limb=limb: self._on_command(limb, msg), 1)
+
+        self.timer = StepTimer()
+        self._viewer = self._open_viewer() if viewer else None
+        self._next_viewer_sync = 0.0
+        self._video = self._open_video(video, video_fps) if video else None
+        self.get_logger().info(
+            f"sim_bridge ready: mode {self.mode}, dt {self.sim.dt * 1e3:g} ms, watchdog {self.watchdog_timeout_s} s, "
+            f"damping D = {self.damping.min():g}..{self.damping.max():g} N m s/rad, "
+            f"duration {'forever' if self.duration_s == 0 else f'{self.duration_s:g} s'}")
+
+    # ---- parameters ----------------------------------------------------------------------------------------
+    def _on_set_parameters(self, params) -> SetParametersResult:
+        for p in params:
+            if p.name == "mode":
+                reason = check_choice(p, MODES)
+                if reason:
+                    return SetParametersResult(successful=False, reason=reason)
+        for p in params:
+            if p.name in ("mode", "lockstep_timeout_s", "clock_every_steps", "max_catchup_steps", "rtf_log_period_s"):
+                setattr(self, p.name, p.value)
+            elif p.name == "watchdog_timeout_s":
+                self.watchdog_timeout_s = self.watchdog.timeout_s = p.value
+        return SetParametersResult(successful=True)
+
+    # ---- commands ------------------------------------------------------------------------------------------
+    def _on_command(self, limb: str, msg: JointState) -> None:
+        self._callbacks += 1
+        reason = self._check_names(limb, msg.name) or self._readers[limb].read(msg) or self._check_unused(msg)
+        if reason:
+            self._warn.warn(f"{limb}:{reason}", f"rejected /impedance/{limb}/command: {reason}; the limb keeps its "
+                            "previous torque")
+            return
+        self._commanded[self._limb_index[limb]] = self._readers[limb].values["effort"]
+        stamp_ns = _stamp_ns(msg.header.stamp)
+        if stamp_ns > self._latest_stamp_ns[limb]:
+            self._latest_stamp_ns[limb] = stamp_ns
+        # A stamp from the future (a node stamping with another clock) must not keep a dead limb alive.
+        self.watchdog.command(limb, min(stamp_ns, self.sim.time_ns) / NS)
+
+    def _check_names(self, limb: str, names) -> str | None:
+        """A clear reason when a command names another limb's joints (the reader only says 'unknown')."""
+        if names == self._accepted_names[limb]:
+            return None
+        own = set(self.description.limbs[limb])
+        foreign = [n for n in names if n not in own and n in self.description.joint_names]
+        if foreign:
+            return f"names joint(s) of another limb: {', '.join(foreign[:3])} ({self.description.limb_of(foreign[0])})"
+        if set(names) == own and len(names) == len(own):
+            self._accepted_names[limb] = list(names)
+        return None
+
+    @staticmethod
+    def _check_unused(msg: JointState) -> str | None:
+        """position and velocity are not applied, but a command carrying NaN there is broken all the same."""
+        n = len(msg.name)
+        for field in ("position", "velocity"):
+            values = getattr(msg, field)
+            if len(values) == 0:
+                continue
+            if len(values) != n:
+                return f"{field} has {len(values)} values for {n} names"
+            if not np.isfinite(np.frombuffer(values)).all():
+                return f"{field} contains NaN or inf"
+        return None
+
+    # ---- main loop -----------------------------------------------------------------------------------------
+    def run(self, executor) -> None:
+        """Hold at t = 0 until every limb has answered once, then step until shutdown or `duration_s`."""
+        self._executor = executor
+        if not self._hold():
+            return
+        self.watchdog.update(self.sim.time)
+        self.get_logger().info(f"all limbs answered: stepping starts ({self.mode})")
+        self._wall_start = self._rtf_wall = time.perf_counter()
+        self._rtf_steps = 0
+        self._pace_origin = self._wall_start  # realtime: wall time of sim time 0, shifted by dropped lag
+        self._dropped_steps = 0
+        while rclpy.ok(context=self.context) and not self._finished():
+            if self.mode == "lockstep":
+                self._lockstep_step()
+            else:
+                self._realtime_steps()
+            self._present()
+            self._log_rtf()
+
+    def _finished(self) -> bool:
+        return self.duration_s > 0.0 and self.sim.time >= self.duration_s - 0.5 * self.sim.dt
+
+    def _hold(self) -> bool:
+        """Publish the t = 0 state at 100 Hz until every limb has answered; False if shut down meanwhile."""
+        wall = time.perf_counter()
+        next_publish, next_report = wall, wall + HOLD_REPORT_PERIOD_S
+        while rclpy.ok(context=self.context):
+            silent = self.watchdog.silent()
+            if not silent:
+                return True
+            now = time.perf_counter()
+            if now >= next_publish:
+                self.outputs.publish(self.sim, with_clock=True)
+                self._present()
+                next_publish += HOLD_PUBLISH_PERIOD_S
+            if now >= next_report:
+                self.get_logger().info(f"held at t = 0 until every limb answers; waiting for {', '.join(silent)}")
+                next_report += HOLD_REPORT_PERIOD_S
+            self._executor.spin_once(timeout_sec=max(0.0, next_publish - time.perf_counter()))
+        return False
+
+    def _apply_and_step(self) -> None:
+        for limb, live in self.watchdog.update(self.sim.time):
+            self.get_logger().warning(f"limb {limb} is live again at t = {self.sim.time:.3f} s" if live else
+                                      f"limb {limb}: no command for more than {self.watchdog_timeout_s} s of sim "
+                                      f"time at t = {self.sim.time:.3f} s: damping only")
+        self.watchdog.torques(self._commanded, self.sim.qdot, out=self._torque)
+        self.sim.step(self._torque)
+
+    def _publish(self) -> None:
+        self.outputs.publish(self.sim, with_clock=self.sim.steps % self.clock_every_steps == 0)
+
+    def _lockstep_step(self) -> None:
+        self.timer.start()
+        self._apply_and_step()
+        self._publish()
+        self.timer.stop()
+        t_ns = self.sim.time_ns
+        deadline = time.perf_counter() + self.lockstep_timeout_s
+        self.watchdog.update(self.sim.time)  # wait only for limbs still live at t_k
+        waiting = [limb for limb in LIMBS if self.watchdog.live[limb]]
+        while waiting and rclpy.ok(context=self.context):
+            remaining = deadline - time.perf_counter()
+            if remaining <= 0.0:
+                break
+            self._executor.spin_once(timeout_sec=remaining)
+            waiting = [limb for limb in waiting if self._latest_stamp_ns[limb] < t_ns]
+
+    def _realtime_steps(self) -> None:
+        now = time.perf_counter()
+        due = int((now - self._pace_origin) / self.sim.dt) - self.sim.steps
+        if due <= 0:
+            next_step = self._pace_origin + (self.sim.steps + 1) * self.sim.dt
+            self._executor.spin_once(timeout_sec=max(0.0, next_step - now))
+            return
+        if due > self.max_catchup_steps:  # too far behind: drop the excess instead of a burst of stale steps
+            dropped = due - self.max_catchup_steps
+            self._pace_origin += dropped * self.sim.dt
+            self._dropped_steps += dropped
+            due = self.max_catchup_steps
+        self.timer.start()
+        for _ in range(due):
+            self._apply_and_step()
+        # Only the newest state is published: states no limb could answer in time would be pure load.
+        self._publish()
+        self.timer.stop()
+        self._drain()
+
+    def _drain(self) -> None:
+        """Handle the messages already waiting (spin_once handles one; stop when one handled nothing)."""
+        for _ in range(2 * len(LIMBS)):
+            before = self._callbacks
+            self._executor.spin_once(timeout_sec=0.0)
+            if self._callbacks == before:
+                return
+
+    def _log_rtf(self) -> None:
+        now = time.perf_counter()
+        if now - self._rtf_wall < self.rtf_log_period_s:
+            return
+        steps = self.sim.steps - self._rtf_steps
+        rtf = steps * self.sim.dt / (now - self._rtf_wall)
+        median, p99 = self.timer.recent_us()
+        dropped = f", {self._dropped_steps} steps of lag dropped so far" if self._dropped_steps else ""
+        self.get_logger().info(f"t = {self.sim.time:.2f} s sim, real-time factor {rtf:.2f} ({self.mode}); bridge "
+                               f"work per step {median:.0f} us median, {p99:.0f} us p99{dropped}")
+        self._rtf_wall, self._rtf_steps = now, self.sim.steps
+
+    # ---- viewer and video ----------------------------------------------------------------------------------
+    def _open_viewer(self):
+        try:
+            import mujoco.viewer
+
+            return mujoco.viewer.launch_passive(self.sim.model, self.sim.data, show_left_ui=False,
+                                                show_right_ui=False)
+        except Exception as err:  # no display, no GL: the simulation is still useful headless
+            self.get_logger().error(f"viewer could not open ({err}); running headless")
+            return None
+
+    def _open_video(self, path: str, fps: int):
+        from coman_sim_bridge.video import VideoRecorder
+
+        recorder = VideoRecorder(path, self.sim.model.nq, fps=fps)
+        self.get_logger().info(f"recording video to {path} at {fps} fps of sim time (separate process)")
+        return recorder
+
+    def _present(self) -> None:
+        if self._video is not None:
+            self._video.offer(self.sim.time, self.sim.data.qpos)
+        if self._viewer is not None:
+            now = time.perf_counter()
+            if now >= self._next_viewer_sync:
+                if self._viewer.is_running():
+                    self._viewer.sync()
+                self._next_viewer_sync = now + VIEWER_PERIOD_S
+
+    # ---- exit ----------------------------------------------------------------------------------------------
+    def close(self) -> None:
+        wall = time.perf_counter() - getattr(self, "_wall_start", time.perf_counter())
+        rtf = self.sim.time / wall if wall > 0 else math.nan
+        median, p99 = self.timer.total_us()
+        self.get_logger().info(f"sim_bridge exits: t = {self.sim.time:.3f} s sim, {self.sim.steps} steps, "
+                               f"{wall:.2f} s wall, real-time factor {rtf:.2f}; bridge work per step "
+                               f"{median:.0f} us median, {p99:.0f} us p99")
+        if self._video is not None:
+            frames, dropped = self._video.close()
+            self.get_logger().info(f"video: {frames} frames written, {dropped} dropped (renderer too slow)")
+        if self._viewer is not None:
+            self._viewer.close()
+            time.sleep(1.0)  # the viewer thread must finish before the model goes (else a segfault at exit)
+
+
+def main(args=None) -> int:
+    rclpy.init(args=sys.argv if args is None else args)
+    node = None
+    try:
+        node = SimBridge()
+        executor = make_executor()
+        executor.add_node(node)
+        gc.collect()
+        gc.freeze()  # start-up objects never need collecting again: shorter GC pauses in the loop
+        node.run(executor)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.close()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
