@@ -7,7 +7,7 @@ sim_bridge:
     lockstep_timeout_s: 0.05  # lockstep: longest wall-time wait for the live limbs' commands of a step
     watchdog_timeout_s: 0.02  # sim time without a command after which a limb gets damping only
     clock_every_steps: 10     # /clock every 10 steps (100 Hz of sim time)
-    max_catchup_steps: 20     # realtime: most steps taken at once when behind; a larger lag is dropped
+    max_catchup_steps: 5      # realtime: most steps taken at once when behind (limbs answer between batches); more lag is dropped
     rtf_log_period_s: 5.0     # wall time between real-time factor log lines
     duration_s: 0.0           # exit cleanly after this much sim time; 0 = run forever
     initial_posture: home     # the SRDF's homing posture, standing on flat ground

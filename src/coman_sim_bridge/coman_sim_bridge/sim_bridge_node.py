@@ -120,7 +120,7 @@ class SimBridge(Node):
                                           "than this (sim time) gets damping only [s]", low=0.001, high=10.0)
         self.clock_every_steps = declare(self, "clock_every_steps", 10, "publish /clock every this many steps",
                                          low=1, high=1000)
-        self.max_catchup_steps = declare(self, "max_catchup_steps", 20, "realtime: most steps taken at once to "
+        self.max_catchup_steps = declare(self, "max_catchup_steps", 5, "realtime: most steps taken at once to "
                                          "catch up with the wall clock; a larger lag is dropped", low=1, high=1000)
         self.rtf_log_period_s = declare(self, "rtf_log_period_s", 5.0, "wall time between real-time factor log "
                                         "lines [s]", low=0.5, high=3600.0)
@@ -263,11 +263,15 @@ class SimBridge(Node):
             self._executor.spin_once(timeout_sec=max(0.0, next_publish - time.perf_counter()))
         return False
 
-    def _apply_and_step(self) -> None:
+    def _update_watchdog(self) -> None:
+        """Re-evaluate the limbs at the current sim time; log each transition once."""
         for limb, live in self.watchdog.update(self.sim.time):
             self.get_logger().warning(f"limb {limb} is live again at t = {self.sim.time:.3f} s" if live else
                                       f"limb {limb}: no command for more than {self.watchdog_timeout_s} s of sim "
                                       f"time at t = {self.sim.time:.3f} s: damping only")
+
+    def _apply_and_step(self) -> None:
+        self._update_watchdog()
         self.watchdog.torques(self._commanded, self.sim.qdot, out=self._torque)
         self.sim.step(self._torque)
 
@@ -281,7 +285,7 @@ class SimBridge(Node):
         self.timer.stop()
         t_ns = self.sim.time_ns
         deadline = time.perf_counter() + self.lockstep_timeout_s
-        self.watchdog.update(self.sim.time)  # wait only for limbs still live at t_k
+        self._update_watchdog()  # wait only for limbs still live at t_k
         waiting = [limb for limb in LIMBS if self.watchdog.live[limb]]
         while waiting and rclpy.ok(context=self.context):
             remaining = deadline - time.perf_counter()
@@ -307,7 +311,7 @@ class SimBridge(Node):
             self._apply_and_step()
         # Only the newest state is published: states no limb could answer in time would be pure load.
         self._publish()
-        self.timer.stop()
+        self.timer.stop(steps=due)
         self._drain()
 
     def _drain(self) -> None:
