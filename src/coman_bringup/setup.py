@@ -23,6 +23,7 @@ setup(
     entry_points={
         "console_scripts": [
             'coman = coman_bringup.cli:main',
+            'teleop_node = coman_bringup.teleop_node:main',
         ],
     },
 )

@@ -78,6 +78,23 @@ def cmd_demo(args) -> int:
     return run_demo(args)
 
 
+def cmd_teleop(args) -> int:
+    from coman_bringup.env import apply_to_this_process
+    from coman_bringup.teleop_node import run_keyboard
+
+    domain = int(args.domain if args.domain is not None else os.environ.get("ROS_DOMAIN_ID", 0))
+    apply_to_this_process(domain)
+    argv = ["coman teleop", "--ros-args", "-p", f"task:={args.task}", "-p", f"frame:={args.frame}"]
+    return run_keyboard(argv, args.speed, args.turn, args.rate)
+
+
+def cmd_target(args) -> int:
+    from coman_bringup.target import run
+
+    offset = (args.dx, args.dy, args.dz, args.droll, args.dpitch, args.dyaw)
+    return run(args.task, offset, args.domain, timeout_s=args.timeout, wait=args.wait)
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="coman", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -96,6 +113,22 @@ def main(argv=None) -> int:
     demo.add_argument("--out", default=None, help="where run folders go (default ./out)")
     demo.add_argument("--no-ik", action="store_true", help="the robot only: bridge and impedance nodes")
     demo.set_defaults(func=cmd_demo)
+    teleop = sub.add_parser("teleop", help="drive a wrist, a foot or the CoM with the keys of this terminal")
+    teleop.add_argument("--task", default="r_wrist", choices=("l_wrist", "r_wrist", "l_sole", "r_sole", "com"))
+    teleop.add_argument("--frame", default="world", help="frame of the key twists: world or a URDF frame")
+    teleop.add_argument("--speed", type=float, default=0.05, help="linear speed of a key [m/s]")
+    teleop.add_argument("--turn", type=float, default=0.2, help="angular speed of a key [rad/s]")
+    teleop.add_argument("--rate", type=float, default=30.0, help="twists per second while a key is held [Hz]")
+    teleop.add_argument("--domain", type=int, default=None, help="ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID or 0)")
+    teleop.set_defaults(func=cmd_teleop)
+    target = sub.add_parser("target", help="move a task of the IK by an offset from its current reference")
+    target.add_argument("task", choices=("l_wrist", "r_wrist", "l_sole", "r_sole", "com"))
+    for axis, unit in (("dx", "m"), ("dy", "m"), ("dz", "m"), ("droll", "rad"), ("dpitch", "rad"), ("dyaw", "rad")):
+        target.add_argument(f"--{axis}", type=float, default=0.0, help=f"offset in world axes [{unit}]")
+    target.add_argument("--timeout", type=float, default=10.0, help="wait this long for the IK [s]")
+    target.add_argument("--wait", action="store_true", help="exit once the tracked reference reached the target")
+    target.add_argument("--domain", type=int, default=None, help="ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID or 0)")
+    target.set_defaults(func=cmd_target)
     args = parser.parse_args(argv)
     return args.func(args)
 
