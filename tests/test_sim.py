@@ -154,3 +154,21 @@ def test_watchdog_torques_damp_dead_limbs_only():
     np.testing.assert_array_equal(out[live], commanded[live])
     np.testing.assert_allclose(out[arm], -damping[arm] * qdot[arm])
 
+
+
+def test_video_recorder_writes_one_frame_per_period_of_sim_time(tmp_path):
+    import imageio.v2 as imageio
+
+    from coman_sim_bridge.video import VideoRecorder
+
+    sim = Simulation()
+    path = tmp_path / "run.mp4"
+    recorder = VideoRecorder(str(path), sim.model.nq, fps=30, width=160, height=120)
+    recorder.offer(sim.time, sim.data.qpos)
+    for _ in range(200):  # 0.2 s of sim time: frames at 0, 1/30, ..., 6/30
+        sim.step(holding_torque(sim))
+        recorder.offer(sim.time, sim.data.qpos)
+    assert recorder.close() == (7, 0)
+    reader = imageio.get_reader(str(path))
+    assert reader.count_frames() == 7
+    assert reader.get_data(0).shape == (120, 160, 3)

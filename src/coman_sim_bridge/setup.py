@@ -11,7 +11,7 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
     ],
-    install_requires=["setuptools", "numpy", 'mujoco==4.0.1'],
+    install_requires=["setuptools", "numpy", "mujoco==4.0.1", "imageio", "imageio-ffmpeg"],
     zip_safe=False,
     maintainer="COMAN WBC developers",
     maintainer_email="coman-wbc@example.org",
