@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
-from ruckig import ControlInterface, InputParameter, OutputParameter, Result, Ruckig
+from ruckig import ControlInterface, InputParameter, OutputParameter, Result, Ruckig, RuckigError
 
 
 class _Axes:
@@ -23,6 +23,7 @@ class _Axes:
         self.inp.max_velocity = list(vmax)
         self.inp.max_acceleration = list(amax)
         self.inp.max_jerk = list(jmax)
+        self._jerk = list(jmax)
         self.n = n
         self.done = True
 
@@ -43,12 +44,14 @@ class _Axes:
         self.inp.current_position = list(position)
 
     def target_position(self, position) -> None:
+        self.inp.max_jerk = self._jerk
         self.inp.control_interface = ControlInterface.Position
         self.inp.target_position = list(position)
         self.inp.target_velocity = [0.0] * self.n
         self.done = False
 
     def target_velocity(self, velocity) -> None:
+        self.inp.max_jerk = self._jerk
         self.inp.control_interface = ControlInterface.Velocity
         self.inp.target_velocity = list(velocity)
         self.done = False
@@ -56,7 +59,16 @@ class _Axes:
     def step(self) -> tuple[list, list]:
         if self.done:
             return self.inp.current_position, self.inp.current_velocity
-        result = self.otg.update(self.inp, self.out)
+        try:
+            result = self.otg.update(self.inp, self.out)
+        except RuckigError:
+            # ruckig 0.19.4 throws "error in step 1" for some exact move lengths with finite jerk (e.g. 0.02 m at
+            # 0.2 m/s, 1 m/s^2, 10 m/s^3): plan this motion acceleration-limited instead of failing the cycle
+            self.inp.max_jerk = [float("inf")] * self.n
+            try:
+                result = self.otg.update(self.inp, self.out)
+            except RuckigError as exc:
+                raise RuntimeError(f"trajectory generation failed: {exc}") from exc
         if result not in (Result.Working, Result.Finished):
             raise RuntimeError(f"trajectory generation failed: {result}")
         self.out.pass_to_input(self.inp)

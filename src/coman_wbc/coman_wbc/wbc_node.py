@@ -44,6 +44,8 @@ SWING_CHOICES = ("none",) + SOLES
 LEVEL_ONE = ("l_wrist", "r_wrist", "com", "swing_foot")  # tasks with their own weight parameter
 GAIN_TASKS = LEVEL_ONE + ("postural", "min_effort")
 QUAT_NORM_TOLERANCE = 1e-3
+# a late tick integrates over at most this many nominal periods (after a stall the robot must not lurch)
+MAX_TICK_STRETCH = 4.0
 
 
 def _stamp_s(stamp) -> float:
@@ -98,6 +100,7 @@ class WbcNode(Node):
         self.start_wall = time.monotonic()
         self.sim_time = 0.0
         self.next_tick = None
+        self.last_tick_time = 0.0
         self.next_monitor = 0.0
         self.next_diagnostics = 0.0
         self.velocity_expiry: dict[str, float] = {}
@@ -228,9 +231,12 @@ class WbcNode(Node):
             self._try_start()
             return
         if self.sim_time + 1e-9 >= self.next_tick:
-            # tick on the robot's clock; if we fell behind, skip ahead rather than burst
+            # Tick on the robot's clock; if we fell behind (a loaded CPU), skip ahead rather than burst, and
+            # integrate over the robot time that really elapsed so references move at their commanded speed.
+            elapsed = self.sim_time - self.last_tick_time
+            self.last_tick_time = self.sim_time
             self.next_tick = max(self.next_tick + self.dt, self.sim_time + 0.5 * self.dt)
-            self._tick()
+            self._tick(min(max(elapsed, 0.25 * self.dt), MAX_TICK_STRETCH * self.dt))
 
     def _try_start(self):
         seeded_all = bool(self.seed_reader.received.all())
@@ -250,6 +256,7 @@ class WbcNode(Node):
         self._seed_subs = []
         self.started = True
         self.next_tick = self.sim_time + self.dt
+        self.last_tick_time = self.sim_time
         self.get_logger().info(f"seeded q_d from {source}; initial targets = present poses; running")
 
     def _seed(self, joints: np.ndarray, imu_quat) -> None:
@@ -368,7 +375,7 @@ class WbcNode(Node):
         self.velocity_expiry[task] = self.sim_time + self._param("velocity_timeout_s")
 
     # ------------------------------------------------------------------ the cycle
-    def _tick(self):
+    def _tick(self, dt: float):
         t0 = time.perf_counter()
         ik = self.ik
         for task, expiry in list(self.velocity_expiry.items()):
@@ -380,13 +387,18 @@ class WbcNode(Node):
             if not ik.task(name).active:
                 continue
             if f.moving:
-                f.step()
+                f.set_dt(dt)
+                try:
+                    f.step()
+                except RuntimeError as exc:  # never let a reference stop the IK: hold where the filter is
+                    self.log.warn(f"filter_{name}", f"{name}: reference trajectory failed ({exc}); holding")
+                    f.reset(f.pose) if name != "com" else f.reset(f.position)
                 if name == "com":
                     ik.set_reference(name, f.position, f.velocity)
                 else:
                     ik.set_reference(name, f.pose, f.twist)
         try:
-            ik.tick(None, self.dt)
+            ik.tick(None, dt)
         except Exception as exc:  # the library never should; if it does, hold q_d (qdot = 0) and say so
             self.failures += 1
             self.log.warn("tick", f"IK cycle failed ({exc}); holding q_d")
