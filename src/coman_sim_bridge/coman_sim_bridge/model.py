@@ -89,7 +89,7 @@ def build_spec(description=None) -> mujoco.MjSpec:
     spec.modelname = "coman"
     _set_options(spec)
     spec.body(BASE_BODY).add_freejoint(name="base")
-    for name, armature in zip(desc.joint_names, desc.armature):
+    for name, armature in zip(desc.joint_names, desc.armature, strict=True):
         spec.joint(name).armature = float(armature)
     for geom in _robot_collision_geoms(spec):
         geom.contype, geom.conaffinity = _ROBOT_BITS
@@ -98,7 +98,7 @@ def build_spec(description=None) -> mujoco.MjSpec:
     _add_floor(spec)
 
     # Actuators in the project's joint order, so data.ctrl is indexed like every JointState.
-    for name, effort in zip(desc.joint_names, desc.effort_limit):
+    for name, effort in zip(desc.joint_names, desc.effort_limit, strict=True):
         spec.add_actuator(name=name, target=name, trntype=mujoco.mjtTrn.mjTRN_JOINT, gear=[1, 0, 0, 0, 0, 0],
                           ctrllimited=True, ctrlrange=[-effort, effort])
 

@@ -139,7 +139,7 @@ class SimBridge(Node):
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
         self.sim = Simulation(description=desc)
-        self.sim.reset(desc.home if posture == "home" else None)
+        self.sim.reset(desc.home)  # "home" is the one posture offered (POSTURES)
         self.damping = damping_gains(desc, self.sim.dt)
         self.watchdog = LimbWatchdog({limb: desc.limb_index(limb) for limb in LIMBS}, self.damping,
                                      self.watchdog_timeout_s)
@@ -157,7 +157,13 @@ class SimBridge(Node):
             self.create_subscription(JointState, f"/impedance/{limb}/command",
                                      lambda msg, limb=limb: self._on_command(limb, msg), 1)
 
+        # main-loop state
+        self._executor = None
         self.timer = StepTimer()
+        self._wall_start = None  # wall time when stepping started
+        self._rtf_wall, self._rtf_steps = 0.0, 0  # start of the current real-time factor window
+        self._pace_origin = None  # realtime: wall time of sim time 0, shifted by dropped lag (None: re-anchor)
+        self._dropped_steps = 0
         self._viewer = self._open_viewer() if viewer else None
         self._next_viewer_sync = 0.0
         self._video = self._open_video(video, video_fps) if video else None
@@ -174,6 +180,8 @@ class SimBridge(Node):
                 if reason:
                     return SetParametersResult(successful=False, reason=reason)
         for p in params:
+            if p.name == "mode" and p.value != self.mode:
+                self._pace_origin = None  # realtime restarts its pacing from the current sim time
             if p.name in ("mode", "lockstep_timeout_s", "clock_every_steps", "max_catchup_steps", "rtf_log_period_s"):
                 setattr(self, p.name, p.value)
             elif p.name == "watchdog_timeout_s":
@@ -227,12 +235,9 @@ class SimBridge(Node):
         self._executor = executor
         if not self._hold():
             return
-        self.watchdog.update(self.sim.time)
+        self.watchdog.update(self.sim.time)  # all live now: that start is logged once, here
         self.get_logger().info(f"all limbs answered: stepping starts ({self.mode})")
         self._wall_start = self._rtf_wall = time.perf_counter()
-        self._rtf_steps = 0
-        self._pace_origin = self._wall_start  # realtime: wall time of sim time 0, shifted by dropped lag
-        self._dropped_steps = 0
         while rclpy.ok(context=self.context) and not self._finished():
             if self.mode == "lockstep":
                 self._lockstep_step()
@@ -242,7 +247,7 @@ class SimBridge(Node):
             self._log_rtf()
 
     def _finished(self) -> bool:
-        return self.duration_s > 0.0 and self.sim.time >= self.duration_s - 0.5 * self.sim.dt
+        return self.duration_s > 0.0 and self.sim.steps >= round(self.duration_s / self.sim.dt)
 
     def _hold(self) -> bool:
         """Publish the t = 0 state at 100 Hz until every limb has answered; False if shut down meanwhile."""
@@ -256,7 +261,7 @@ class SimBridge(Node):
             if now >= next_publish:
                 self.outputs.publish(self.sim, with_clock=True)
                 self._present()
-                next_publish += HOLD_PUBLISH_PERIOD_S
+                next_publish = max(next_publish + HOLD_PUBLISH_PERIOD_S, now)  # no burst after a stall
             if now >= next_report:
                 self.get_logger().info(f"held at t = 0 until every limb answers; waiting for {', '.join(silent)}")
                 next_report += HOLD_REPORT_PERIOD_S
@@ -296,6 +301,8 @@ class SimBridge(Node):
 
     def _realtime_steps(self) -> None:
         now = time.perf_counter()
+        if self._pace_origin is None:
+            self._pace_origin = now - self.sim.steps * self.sim.dt
         due = int((now - self._pace_origin) / self.sim.dt) - self.sim.steps
         if due <= 0:
             next_step = self._pace_origin + (self.sim.steps + 1) * self.sim.dt
@@ -306,6 +313,8 @@ class SimBridge(Node):
             self._pace_origin += dropped * self.sim.dt
             self._dropped_steps += dropped
             due = self.max_catchup_steps
+        if self.duration_s > 0.0:
+            due = min(due, round(self.duration_s / self.sim.dt) - self.sim.steps)
         self.timer.start()
         for _ in range(due):
             self._apply_and_step()
@@ -364,7 +373,7 @@ class SimBridge(Node):
 
     # ---- exit ----------------------------------------------------------------------------------------------
     def close(self) -> None:
-        wall = time.perf_counter() - getattr(self, "_wall_start", time.perf_counter())
+        wall = time.perf_counter() - self._wall_start if self._wall_start is not None else 0.0
         rtf = self.sim.time / wall if wall > 0 else math.nan
         median, p99 = self.timer.total_us()
         self.get_logger().info(f"sim_bridge exits: t = {self.sim.time:.3f} s sim, {self.sim.steps} steps, "

@@ -8,6 +8,7 @@ from the URDF, renders with EGL (no display needed) and encodes with imageio-ffm
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import subprocess
 import sys
@@ -47,10 +48,8 @@ class VideoRecorder:
 
     def close(self, timeout_s: float = 60.0) -> tuple[int, int]:
         """Let the renderer finish the queued frames and the file; returns (frames sent, frames dropped)."""
-        try:
+        with contextlib.suppress(BrokenPipeError):  # the renderer already died: nothing left to flush
             self._proc.stdin.close()
-        except BrokenPipeError:
-            pass
         try:
             self._proc.wait(timeout_s)
         except subprocess.TimeoutExpired:

@@ -16,6 +16,9 @@ import numpy as np
 
 # Largest D dt / I accepted: below 1, explicit damping decays without sign flips.
 _MAX_EXPLICIT_DAMPING_RATIO = 1.0
+# Times are whole nanoseconds turned into float seconds; an age of exactly the timeout must count as live
+# whatever the rounding of the subtraction.
+_TIME_TOLERANCE_S = 1e-9
 
 
 def damping_gains(description, dt: float) -> np.ndarray:
@@ -56,7 +59,7 @@ class LimbWatchdog:
         """Re-evaluate liveness at `sim_time`; returns the (limb, now_live) pairs that changed."""
         changed = []
         for limb in self.limbs:
-            live = sim_time - self.last_command_time[limb] <= self.timeout_s
+            live = sim_time - self.last_command_time[limb] <= self.timeout_s + _TIME_TOLERANCE_S
             if live != self.live[limb]:
                 self.live[limb] = live
                 self._joint_live[self._joints[limb]] = live
