@@ -12,6 +12,8 @@ import numpy as np
 import pytest
 from rcl_interfaces.msg import Log
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import QoSProfile
 from sensor_msgs.msg import JointState
 
@@ -132,6 +134,25 @@ def test_holds_at_zero_until_every_limb_answers(graph, player):
     first_running = player.running_states()[0][0]
     assert first_running == STEP_NS  # stepping starts at t = 0 + one step, nothing skipped
     assert any("all limbs answered" in line for line in player.infos)
+
+
+def test_parameters_are_checked_while_held(graph, player, ros_node):
+    player.answering = set()
+    graph.add_sim_bridge(params={"mode": "lockstep"})
+    client = AsyncParameterClient(ros_node, "/sim_bridge")
+    player.spin_until(client.services_are_ready)
+
+    def set_one(name, value):
+        future = client.set_parameters([Parameter(name, value=value)])
+        player.spin_until(future.done)
+        return future.result().results[0]
+
+    assert not set_one("mode", "fast").successful
+    assert not set_one("watchdog_timeout_s", -1.0).successful
+    assert not set_one("duration_s", 5.0).successful  # read-only
+    assert set_one("mode", "realtime").successful and set_one("watchdog_timeout_s", 0.05).successful
+    player.spin_until(lambda: len(player.states) >= 3)
+    assert all(t == 0 for t, *_ in player.states)  # still held: nobody answered
 
 
 def test_lockstep_applies_the_answer_to_every_state(graph, player):
