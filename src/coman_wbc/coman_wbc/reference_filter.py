@@ -17,13 +17,14 @@ class _Axes:
     """ruckig for n axes with the same limits per group; position or velocity control."""
 
     def __init__(self, n: int, dt: float, vmax, amax, jmax):
+        """`vmax`, `amax`, `jmax`: limits of the norm over the n axes (one value each, repeated per axis)."""
         self.otg = Ruckig(n, dt)
         self.inp = InputParameter(n)
         self.out = OutputParameter(n)
-        self.inp.max_velocity = list(vmax)
-        self.inp.max_acceleration = list(amax)
-        self.inp.max_jerk = list(jmax)
-        self._jerk = list(jmax)
+        # the limits are on the norm of the motion (m/s, not m/s per axis): each target splits them over the
+        # axes in proportion to the change asked of each, so a move is a straight line at most that fast
+        self._vmax, self._amax, self._jmax = float(vmax[0]), float(amax[0]), float(jmax[0])
+        self._split(np.ones(n))
         self.n = n
         self.done = True
 
@@ -43,15 +44,29 @@ class _Axes:
         """Same motion state, positions expressed in a new origin (after re-anchoring the orientation)."""
         self.inp.current_position = list(position)
 
+    def _split(self, change) -> None:
+        change = np.abs(np.asarray(change, dtype=float))
+        norm = float(np.sqrt(change @ change))
+        share = change / norm if norm > 1e-12 else np.full(self.n, 1.0 / np.sqrt(self.n))
+        share = np.maximum(share, 1e-6)  # ruckig needs positive limits on every axis
+        self.inp.max_velocity = list(self._vmax * share)
+        self.inp.max_acceleration = list(self._amax * share)
+        self.inp.max_jerk = list(self._jmax * share)
+
     def target_position(self, position) -> None:
-        self.inp.max_jerk = self._jerk
+        self._split(np.asarray(position, dtype=float) - np.asarray(self.inp.current_position))
         self.inp.control_interface = ControlInterface.Position
         self.inp.target_position = list(position)
         self.inp.target_velocity = [0.0] * self.n
         self.done = False
 
     def target_velocity(self, velocity) -> None:
-        self.inp.max_jerk = self._jerk
+        velocity = np.asarray(velocity, dtype=float)
+        speed = float(np.sqrt(velocity @ velocity))
+        if speed > self._vmax:  # a command above the limit is tracked at the limit, in its direction
+            velocity = velocity * (self._vmax / speed)
+        self._split(velocity - np.asarray(self.inp.current_velocity))
+        self.inp.max_velocity = [self._vmax] * self.n
         self.inp.control_interface = ControlInterface.Velocity
         self.inp.target_velocity = list(velocity)
         self.done = False
