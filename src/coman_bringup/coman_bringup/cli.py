@@ -2,6 +2,8 @@
 
   coman up     [--mode realtime|lockstep] [--no-ik] [--viewer]   start the graph, show who is alive, Ctrl-C stops
   coman demo   [--duration S] [--out DIR]                         headless scenario, summary.json + plots
+  coman teleop                                                    keyboard teleoperation of a wrist, foot or the CoM
+  coman target r_wrist --dx 0.05                                  one reference relative to the current one
 
 Every node runs in its own process with the graph environment of coman_bringup.env.
 """
