@@ -8,12 +8,18 @@ import threading
 
 import numpy as np
 import rclpy
-from geometry_msgs.msg import WrenchStamped
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PointStamped, PoseStamped, WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.qos import QoSProfile
 from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
 
 from coman_description import LIMBS, load_description
+
+
+IK_TASK_TOPICS = ("l_wrist", "r_wrist", "l_sole", "r_sole", "com")  # /cartesian/<task>/... of wbc_node
+DIAGNOSTIC_KEYS = ("ticks", "failures", "tick_p50_us", "tick_p99_us", "model_us", "qp_us")
 
 
 def stamp_s(msg) -> float:
@@ -21,15 +27,28 @@ def stamp_s(msg) -> float:
 
 
 class Recorder:
-    """Subscribes to the graph's state topics and keeps time series as lists (converted on demand)."""
+    """Subscribes to the graph's state topics and keeps time series as lists (converted on demand).
 
-    def __init__(self, domain_id: int, name: str = "coman_recorder"):
+    Series (rows of `array(key)`, first column the robot time in s):
+      joint_states  [t, q(29), qdot(29), tau(29)]        odom  [t, x y z, qx qy qz qw]
+      ft_<l|r>_ankle [t, F(3), M(3)]                     limb_<limb>  [t, q_d, tau] of /impedance/<limb>/command
+    and with `ik_topics` (the IK's outputs):
+      solution  [t, q_d(29)]                             com_position  [t, x y z]   (CoM of q_d)
+      error_<task>  [t, e...] of /cartesian/<task>/task_error (no stamp in the message: t = the robot time
+                    when it arrived, within a few ms of the IK tick that computed it)
+      reference_<task>  [t, x y z, qx qy qz qw] of /cartesian/<task>/current_reference
+      diagnostics  [t, ticks, failures, tick_p50_us, tick_p99_us, model_us, qp_us] of the 'wbc: cycle' status
+    `latest[key]` keeps the last message of the IK topics (e.g. latest["reference_r_wrist"]).
+    """
+
+    def __init__(self, domain_id: int, name: str = "coman_recorder", ik_topics: bool = True):
         self.desc = load_description()
         self.context = rclpy.context.Context()
         rclpy.init(context=self.context, domain_id=domain_id)
         self.node = rclpy.create_node(name, context=self.context)
         self._lock = threading.Lock()
         self.series: dict[str, list] = {}
+        self.latest_joint_stamp = -1.0
         qos = QoSProfile(depth=10)
         self.node.create_subscription(JointState, "/joint_states", self._on_joint_states, qos)
         self.node.create_subscription(Odometry, "/ground_truth/odom", self._on_odom, qos)
@@ -38,6 +57,16 @@ class Recorder:
         for limb in LIMBS:
             self.node.create_subscription(JointState, f"/impedance/{limb}/command",
                                           lambda m, k=limb: self._on_limb(k, m), qos)
+        self.latest: dict[str, object] = {}
+        if ik_topics:
+            self.node.create_subscription(JointState, "/cartesian/solution", self._on_solution, qos)
+            self.node.create_subscription(PointStamped, "/cartesian/com_position", self._on_com, qos)
+            self.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, qos)
+            for task in IK_TASK_TOPICS:
+                self.node.create_subscription(Float64MultiArray, f"/cartesian/{task}/task_error",
+                                              lambda m, k=task: self._on_error(k, m), qos)
+                self.node.create_subscription(PoseStamped, f"/cartesian/{task}/current_reference",
+                                              lambda m, k=task: self._on_reference(k, m), qos)
         from coman_ros.run import make_executor
 
         self.executor = make_executor(self.context)
@@ -45,7 +74,6 @@ class Recorder:
         self._running = True
         self._thread = threading.Thread(target=self._spin, daemon=True)
         self._thread.start()
-        self.latest_joint_stamp = -1.0
 
     def _spin(self):
         # spin_once in a loop, not executor.spin(): see coman_ros.run (EventsExecutor.spin() in rclpy 7.1.6)
@@ -75,6 +103,41 @@ class Recorder:
 
     def _on_limb(self, limb, msg: JointState):
         self._append(f"limb_{limb}", np.concatenate(([stamp_s(msg)], msg.position, msg.effort)))
+
+    def _on_solution(self, msg: JointState):
+        self.latest["solution"] = msg
+        if len(msg.position) == self.desc.n_joints:
+            self._append("solution", np.concatenate(([stamp_s(msg)], msg.position)))
+
+    def _on_com(self, msg: PointStamped):
+        p = msg.point
+        self._append("com_position", np.array([stamp_s(msg), p.x, p.y, p.z]))
+
+    def _on_error(self, task, msg: Float64MultiArray):
+        self._append(f"error_{task}", np.concatenate(([self.latest_joint_stamp], msg.data)))
+
+    def _on_reference(self, task, msg: PoseStamped):
+        self.latest[f"reference_{task}"] = msg
+        p, o = msg.pose.position, msg.pose.orientation
+        self._append(f"reference_{task}", np.array([stamp_s(msg), p.x, p.y, p.z, o.x, o.y, o.z, o.w]))
+
+    def _on_diagnostics(self, msg: DiagnosticArray):
+        for status in msg.status:
+            if status.name == "wbc: cycle":
+                values = {kv.key: kv.value for kv in status.values}
+                try:
+                    row = [float(values[k]) for k in DIAGNOSTIC_KEYS]
+                except (KeyError, ValueError):
+                    return
+                self._append("diagnostics", np.array([stamp_s(msg)] + row))
+
+    def keys(self) -> list[str]:
+        with self._lock:
+            return list(self.series)
+
+    def count(self, key) -> int:
+        with self._lock:
+            return len(self.series.get(key, ()))
 
     def array(self, key) -> np.ndarray:
         with self._lock:

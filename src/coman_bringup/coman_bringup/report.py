@@ -126,3 +126,189 @@ def plot_stand(rec, run_dir: Path, events=()) -> list[Path]:
         fig.savefig(paths[-1], dpi=110)
         plt.close(fig)
     return paths
+
+
+# ---------------------------------------------------------------------------------------------- the demo
+def _decimate(a: np.ndarray, period_s: float) -> np.ndarray:
+    """Rows of a time series (column 0 = time) about `period_s` apart."""
+    if len(a) < 2:
+        return a
+    step = max(1, int(round(period_s / max(np.median(np.diff(a[:, 0])), 1e-6))))
+    return a[::step]
+
+
+def ground_truth_series(joint_states: np.ndarray, odom: np.ndarray, period_s: float = 0.01) -> dict:
+    """From /joint_states and /ground_truth/odom (evaluation only), every `period_s`: time, soles (corners and
+    centres), CoM (world) and ||g(q)|| of the joints (pinocchio's free-flyer gravity at the measured state).
+
+    Keys: t, com (n, 3), l_sole / r_sole (n, 3) sole-frame origins, l_corners / r_corners (n, 4, 3),
+    tau_g_norm (n,)."""
+    import pinocchio as pin
+
+    from coman_bringup.scenario import SOLE_CORNERS
+
+    desc = load_description()
+    model = build_pinocchio_model()
+    data = model.createData()
+    idx_q, _ = model_joint_index(model)
+    odom = _decimate(odom, period_s)
+    js_t = joint_states[:, 0]
+    n = len(odom)
+    out = {"t": odom[:, 0].copy(), "com": np.zeros((n, 3)), "tau_g_norm": np.zeros(n)}
+    fids = {s: model.getFrameId(s) for s in ("l_sole", "r_sole")}
+    cids = {s: [model.getFrameId(f"{s}_foot_{c}_link") for c in SOLE_CORNERS] for s in ("l", "r")}
+    for s in ("l_sole", "r_sole"):
+        out[s] = np.zeros((n, 3))
+    for s in ("l", "r"):
+        out[f"{s}_corners"] = np.zeros((n, 4, 3))
+    q = pin.neutral(model)
+    for k, row in enumerate(odom):
+        j = min(int(np.searchsorted(js_t, row[0])), len(js_t) - 1)
+        q[:7] = row[1:8]
+        q[idx_q] = joint_states[j, 1:1 + desc.n_joints]
+        pin.framesForwardKinematics(model, data, q)
+        out["com"][k] = pin.centerOfMass(model, data, q)
+        out["tau_g_norm"][k] = np.linalg.norm(pin.computeGeneralizedGravity(model, data, q)[6:])
+        for s, fid in fids.items():
+            out[s][k] = data.oMf[fid].translation
+        for s, ids in cids.items():
+            out[f"{s}_corners"][k] = [data.oMf[i].translation for i in ids]
+    return out
+
+
+def window_mean(t: np.ndarray, y: np.ndarray, t0: float, t1: float) -> float | None:
+    sel = (t >= t0) & (t <= t1)
+    return float(np.mean(y[sel])) if sel.any() else None
+
+
+def _intervals_max(t, y, intervals) -> float | None:
+    vals = [y[(t >= a) & (t <= b)] for a, b in intervals]
+    vals = [v for v in vals if len(v)]
+    return float(max(v.max() for v in vals)) if vals else None
+
+
+def task_error_maxima(rec, intervals=None) -> dict:
+    """Max of |position rows| (mm) and |orientation rows| (mrad) of /cartesian/<task>/task_error, per task, over
+    what the IK published (a task's error is published only while it is active) or within `intervals`."""
+    from coman_bringup.recorder import IK_TASK_TOPICS
+
+    out = {}
+    for task in IK_TASK_TOPICS:
+        a = rec.array(f"error_{task}")
+        if len(a) == 0 or a.shape[1] < 4:
+            continue
+        t = a[:, 0]
+        span = intervals.get(task) if isinstance(intervals, dict) else intervals
+        span = span if span is not None else [(-np.inf, np.inf)]
+        pos = _intervals_max(t, 1e3 * np.linalg.norm(a[:, 1:4], axis=1), span)
+        entry = {"position_mm": None if pos is None else round(pos, 4)}
+        if a.shape[1] >= 7:
+            rot = _intervals_max(t, 1e3 * np.linalg.norm(a[:, 4:7], axis=1), span)
+            entry["orientation_mrad"] = None if rot is None else round(rot, 4)
+        out[task] = entry
+    return out
+
+
+def ik_tick_times(rec) -> dict:
+    """From /diagnostics ('wbc: cycle', one per second of robot time over the ticks of that second): the median
+    of the per-second p50 and p99, the largest per-second p99, and the number of seconds."""
+    d = rec.array("diagnostics")
+    if len(d) == 0 or d.shape[1] < 5:
+        return {"ik_tick_p50_us": None, "ik_tick_p99_us": None, "ik_tick_p99_max_us": None, "ik_diagnostics": 0}
+    d = d[d[:, 1] > 0]  # the first report after a (re)start covers no tick
+    return {"ik_tick_p50_us": round(float(np.median(d[:, 3])), 1), "ik_tick_p99_us": round(float(np.median(d[:, 4])), 1),
+            "ik_tick_p99_max_us": round(float(d[:, 4].max()), 1), "ik_failed_cycles": int(d[:, 2].max()),
+            "ik_diagnostics": int(len(d))}
+
+
+def _mark_events(axes, events, label_axis=0):
+    axes = np.atleast_1d(axes)
+    for t, label in events:
+        for ax in axes:
+            ax.axvline(t, color="k", ls="--", lw=0.6, alpha=0.6)
+        top = axes[label_axis].get_ylim()[1]
+        axes[label_axis].annotate(label, (t, top), fontsize=6.5, rotation=90, va="top", ha="right")
+
+
+def plot_demo(rec, run_dir: Path, events, truth: dict, swing=None) -> list[Path]:
+    """Figures of the demo: task errors with the events, CoM against the support polygon, ||tau_g|| over time,
+    IK tick times (from /diagnostics). `swing`: (t_start, t_end) of the left foot's swing phase."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Polygon
+
+    from coman_bringup.recorder import IK_TASK_TOPICS
+
+    run_dir = Path(run_dir)
+    paths = []
+    tasks = [t for t in IK_TASK_TOPICS if len(rec.array(f"error_{t}")) > 0]
+    if tasks:
+        fig, axes = plt.subplots(len(tasks), 1, figsize=(10, 1.9 * len(tasks) + 1), sharex=True, squeeze=False)
+        axes = axes[:, 0]
+        for ax, task in zip(axes, tasks):
+            a = rec.array(f"error_{task}")
+            ax.plot(a[:, 0], 1e3 * np.linalg.norm(a[:, 1:4], axis=1), ".", ms=1.5, label="position [mm]")
+            if a.shape[1] >= 7:
+                ax.plot(a[:, 0], 1e3 * np.linalg.norm(a[:, 4:7], axis=1), ".", ms=1.5, label="orientation [mrad]")
+            ax.set_ylabel(task)
+            ax.legend(fontsize=7, loc="upper left", markerscale=6)
+        axes[-1].set_xlabel("robot time [s]")
+        _mark_events(axes, events)
+        fig.suptitle("IK task errors |x - x_ref| (/cartesian/<task>/task_error)")
+        fig.tight_layout()
+        paths.append(run_dir / "task_errors.png")
+        fig.savefig(paths[-1], dpi=110)
+        plt.close(fig)
+    if len(truth.get("t", ())) > 1:
+        t = truth["t"]
+        fig, ax = plt.subplots(figsize=(7, 6))
+        for side, colour in (("l", "tab:blue"), ("r", "tab:red")):
+            start = truth[f"{side}_corners"][0][:, :2]
+            ax.add_patch(Polygon(start, closed=True, fill=False, ec=colour, lw=1.2,
+                                 label=f"{side}_sole at start (0.2 x 0.1 m)"))
+        if swing is not None:
+            sel = (t >= swing[0]) & (t <= swing[1])
+            if sel.any():
+                k = int(np.argmax(truth["l_sole"][:, 2] * sel))  # highest point of the swing foot
+                ax.add_patch(Polygon(truth["l_corners"][k][:, :2], closed=True, fill=False, ec="tab:blue", ls=":",
+                                     label=f"l_sole lifted ({1e3 * (truth['l_sole'][k, 2] - truth['l_sole'][0, 2]):.0f} mm up)"))
+                ax.plot(*truth["com"][sel, :2].T, color="tab:orange", lw=2.5, label="CoM in single support")
+        sc = ax.scatter(truth["com"][:, 0], truth["com"][:, 1], c=t, s=2, cmap="viridis")
+        fig.colorbar(sc, ax=ax, label="robot time [s]")
+        ax.set_aspect("equal")
+        ax.set_xlabel("x [m] (world)")
+        ax.set_ylabel("y [m] (world)")
+        ax.legend(fontsize=7, loc="upper right")
+        ax.set_title("CoM ground projection (ground truth) and the soles")
+        ax.margins(0.15)
+        fig.tight_layout()
+        paths.append(run_dir / "support_polygon.png")
+        fig.savefig(paths[-1], dpi=110)
+        plt.close(fig)
+        fig, ax = plt.subplots(figsize=(10, 3.5))
+        ax.plot(t, truth["tau_g_norm"], lw=1)
+        ax.set_ylabel("||g(q)|| joints [N m]")
+        ax.set_xlabel("robot time [s]")
+        _mark_events(ax, events)
+        ax.set_title("gravity torques of the measured joints (pinocchio, free-flyer model)")
+        fig.tight_layout()
+        paths.append(run_dir / "tau_gravity.png")
+        fig.savefig(paths[-1], dpi=110)
+        plt.close(fig)
+    d = rec.array("diagnostics")
+    if len(d) > 1 and d.shape[1] >= 5:
+        d = d[d[:, 1] > 0]
+        fig, ax = plt.subplots(figsize=(7, 3.5))
+        bins = np.linspace(0, max(float(d[:, 4].max()), float(d[:, 3].max())) * 1.05 + 1, 30)
+        ax.hist(d[:, 3], bins=bins, alpha=0.7, label="p50 of each second")
+        ax.hist(d[:, 4], bins=bins, alpha=0.7, label="p99 of each second")
+        ax.set_xlabel("IK tick time [us] (/diagnostics, 250 ticks per second)")
+        ax.set_ylabel("seconds of robot time")
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        paths.append(run_dir / "ik_tick_times.png")
+        fig.savefig(paths[-1], dpi=110)
+        plt.close(fig)
+    return paths
