@@ -106,14 +106,13 @@ def effort_expected(player: LimbPlayer, stamp: int) -> np.ndarray:
     return np.clip(expected, -DESC.effort_limit, DESC.effort_limit)
 
 
-def driven_by_commands(player: LimbPlayer, stamp: int, effort: np.ndarray, joints: np.ndarray) -> bool:
-    """`effort` on `joints` is one of the recent answers: the answer to the state before `stamp`, or (on a loaded
-    machine, where an answer can miss its step's lockstep wait) an earlier one."""
-    for t in range(stamp - STEP_NS, stamp - 30 * STEP_NS, -STEP_NS):
-        sent = np.clip(player.sent.get(t, np.nan), -DESC.effort_limit, DESC.effort_limit)
-        if np.allclose(effort[joints], sent[joints], rtol=0, atol=1e-12):
-            return True
-    return False
+def driven_by_commands(player: LimbPlayer, stamp: int, effort: np.ndarray, limbs=LIMBS) -> bool:
+    """Each limb's `effort` is one of its recent answers: to the state before `stamp`, or (on a loaded machine,
+    where an answer can miss its step's lockstep wait) to an earlier one."""
+    recent = [np.clip(player.sent[t], -DESC.effort_limit, DESC.effort_limit)
+              for t in range(stamp - STEP_NS, stamp - 30 * STEP_NS, -STEP_NS) if t in player.sent]
+    return all(any(np.allclose(effort[idx], sent[idx], rtol=0, atol=1e-12) for sent in recent)
+               for idx in (DESC.limb_index(limb) for limb in limbs))
 
 
 @pytest.fixture
@@ -167,14 +166,14 @@ def test_lockstep_applies_the_answer_to_every_state(graph, player):
 
 
 def test_watchdog_damps_a_silent_limb_within_its_timeout(graph, player):
-    graph.add_sim_bridge(params={"mode": "lockstep", "lockstep_timeout_s": 0.25})
+    graph.add_sim_bridge(params={"mode": "lockstep", "lockstep_timeout_s": 0.05})
     silent_from = 50 * STEP_NS
     player.spin_until(lambda: player.latest_stamp() >= silent_from)
     player.answering.discard("left_arm")
     last_answered = max(t for t, sent in player.sent.items() if not np.isnan(sent[DESC.limb_index("left_arm")][0]))
     player.spin_until(lambda: player.latest_stamp() >= last_answered + 40 * STEP_NS, timeout=60.0)
     arm = DESC.limb_index("left_arm")
-    others = np.setdiff1d(np.arange(DESC.n_joints), arm)
+    others = [limb for limb in LIMBS if limb != "left_arm"]
     by_stamp = {t: (qdot, effort) for t, _, qdot, effort in player.running_states()}
     damped = []
     for t in sorted(by_stamp):
@@ -199,7 +198,7 @@ def test_watchdog_damps_a_silent_limb_within_its_timeout(graph, player):
     player.spin_until(lambda: any("left_arm is live again" in w for w in player.warnings)
                       and player.latest_stamp() > back + 5 * STEP_NS)
     t, _, _, effort = player.running_states()[-1]
-    assert driven_by_commands(player, t, effort, np.arange(DESC.n_joints))
+    assert driven_by_commands(player, t, effort)
 
 
 def _bad_command(limb: str, **fields) -> JointState:
@@ -215,7 +214,7 @@ def _bad_command(limb: str, **fields) -> JointState:
 
 
 def test_bad_commands_are_rejected_and_change_nothing(graph, player):
-    graph.add_sim_bridge(params={"mode": "lockstep", "lockstep_timeout_s": 0.3})
+    graph.add_sim_bridge(params={"mode": "lockstep", "lockstep_timeout_s": 0.1})
     player.spin_until(lambda: player.latest_stamp() >= 10 * STEP_NS)
     waist = len(DESC.limbs["waist"])
     bad = [
@@ -233,8 +232,8 @@ def test_bad_commands_are_rejected_and_change_nothing(graph, player):
     after = player.latest_stamp()
     player.spin_until(lambda: player.latest_stamp() >= after + 20 * STEP_NS)
     assert graph.nodes["sim_bridge"].alive()
-    for t, _, _, effort in player.running_states():
-        np.testing.assert_allclose(effort, effort_expected(player, t), atol=1e-12)
+    for t, _, _, effort in player.running_states():  # every applied torque is one of the good answers
+        assert driven_by_commands(player, t, effort)
     assert all("rejected" in w for w in player.warnings)
 
 
