@@ -131,12 +131,13 @@ def test_watchdog_liveness_and_transitions():
     assert sorted(watchdog.update(0.0)) == sorted((limb, True) for limb in LIMBS)
     assert watchdog.update(0.001) == []  # transitions are reported once
     for limb in LIMBS[1:]:
-        watchdog.command(limb, 0.020)
-    assert watchdog.update(0.020) == []  # exactly the timeout old: still live
-    assert watchdog.update(0.0201) == [("waist", False)]
-    assert watchdog.update(0.0202) == []
-    watchdog.command("waist", 0.0202)
-    assert watchdog.update(0.0202) == [("waist", True)]
+        watchdog.command(limb, 0.019)
+    assert watchdog.update(0.019) == []
+    assert watchdog.update(0.07 - 0.051) == []  # 0.019 whatever the float rounding: still live
+    assert watchdog.update(0.020) == [("waist", False)]  # a command expires when it is the timeout old
+    assert watchdog.update(0.021) == []
+    watchdog.command("waist", 0.021)
+    assert watchdog.update(0.021) == [("waist", True)]
 
 
 def test_watchdog_torques_damp_dead_limbs_only():

@@ -188,9 +188,9 @@ def test_watchdog_damps_a_silent_limb_within_its_timeout(graph, player):
             assert not damped, "damping must not switch off while the limb is silent"
             np.testing.assert_allclose(effort[arm], player.sent[last_answered][arm], atol=1e-12)
     assert damped, "the silent limb never got damping"
-    # the first state left unanswered is last_answered + 1 step; damping acts from the step starting at
-    # damped[0] - 1 step: at most the watchdog timeout (20 ms) later, and not earlier
-    assert (damped[0] - STEP_NS) - (last_answered + STEP_NS) == 20 * STEP_NS
+    # a command is valid for the watchdog timeout (20 ms): damping acts from the step that starts when the last
+    # answer has that age (19 ms after the first state left unanswered), and not earlier
+    assert damped[0] - STEP_NS == last_answered + 20 * STEP_NS
     assert sum("left_arm" in w and "damping only" in w for w in player.warnings) == 1
 
     player.answering.add("left_arm")

@@ -116,8 +116,8 @@ class SimBridge(Node):
                             "for every live limb's command answering the last state", choices=MODES)
         self.lockstep_timeout_s = declare(self, "lockstep_timeout_s", 0.05, "lockstep: longest wall-time wait for "
                                           "the live limbs' commands before stepping anyway [s]", low=0.001, high=10.0)
-        self.watchdog_timeout_s = declare(self, "watchdog_timeout_s", 0.02, "a limb whose latest command is older "
-                                          "than this (sim time) gets damping only [s]", low=0.001, high=10.0)
+        self.watchdog_timeout_s = declare(self, "watchdog_timeout_s", 0.02, "sim time a limb's command stays valid; "
+                                          "a limb whose latest command is that old gets damping only [s]", low=0.001, high=10.0)
         self.clock_every_steps = declare(self, "clock_every_steps", 10, "publish /clock every this many steps",
                                          low=1, high=1000)
         self.max_catchup_steps = declare(self, "max_catchup_steps", 5, "realtime: most steps taken at once to "
@@ -272,7 +272,7 @@ class SimBridge(Node):
         """Re-evaluate the limbs at the current sim time; log each transition once."""
         for limb, live in self.watchdog.update(self.sim.time):
             self.get_logger().warning(f"limb {limb} is live again at t = {self.sim.time:.3f} s" if live else
-                                      f"limb {limb}: no command for more than {self.watchdog_timeout_s} s of sim "
+                                      f"limb {limb}: no command for {self.watchdog_timeout_s} s of sim "
                                       f"time at t = {self.sim.time:.3f} s: damping only")
 
     def _apply_and_step(self) -> None:

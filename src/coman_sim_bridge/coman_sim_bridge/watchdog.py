@@ -1,6 +1,9 @@
 """The bridge's per-limb watchdog (no ROS): which limbs are live, and the torque a dead limb's joints get.
 
-A limb is live while its latest command is at most `timeout_s` of simulation time old. A dead limb's joints
+A command is valid for `timeout_s` of simulation time after the state it answers: a limb whose latest command
+has reached that age is not live (with the 20 ms default and a limb whose last answer was to t_a, its joints
+get damping from the step that starts at t_a + 20 ms, 19 ms after the first state it left unanswered). A dead
+limb's joints
 get damping only, tau = -D qdot, like a motor board that lost its controller and shorts its windings. (The
 URDF's joint damping is part of the physics and acts on every joint all the time; D comes on top of it.)
 
@@ -16,7 +19,7 @@ import numpy as np
 
 # Largest D dt / I accepted: below 1, explicit damping decays without sign flips.
 _MAX_EXPLICIT_DAMPING_RATIO = 1.0
-# Times are whole nanoseconds turned into float seconds; an age of exactly the timeout must count as live
+# Times are whole nanoseconds turned into float seconds: an age of exactly the timeout must count as expired
 # whatever the rounding of the subtraction.
 _TIME_TOLERANCE_S = 1e-9
 
@@ -59,7 +62,7 @@ class LimbWatchdog:
         """Re-evaluate liveness at `sim_time`; returns the (limb, now_live) pairs that changed."""
         changed = []
         for limb in self.limbs:
-            live = sim_time - self.last_command_time[limb] <= self.timeout_s + _TIME_TOLERANCE_S
+            live = sim_time - self.last_command_time[limb] < self.timeout_s - _TIME_TOLERANCE_S
             if live != self.live[limb]:
                 self.live[limb] = live
                 self._joint_live[self._joints[limb]] = live
