@@ -117,7 +117,8 @@ class SimBridge(Node):
         self.lockstep_timeout_s = declare(self, "lockstep_timeout_s", 0.05, "lockstep: longest wall-time wait for "
                                           "the live limbs' commands before stepping anyway [s]", low=0.001, high=10.0)
         self.watchdog_timeout_s = declare(self, "watchdog_timeout_s", 0.02, "sim time a limb's command stays valid; "
-                                          "a limb whose latest command is that old gets damping only [s]", low=0.001, high=10.0)
+                                          "a limb whose latest command is that old gets damping only [s]",
+                                          low=0.001, high=10.0)
         self.clock_every_steps = declare(self, "clock_every_steps", 10, "publish /clock every this many steps",
                                          low=1, high=1000)
         self.max_catchup_steps = declare(self, "max_catchup_steps", 5, "realtime: most steps taken at once to "
