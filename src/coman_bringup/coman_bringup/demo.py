@@ -38,6 +38,13 @@ REF_TIMEOUT_S = 10.0  # sim seconds a motion may take before the demo gives up o
 IK_PARAMS = {"max_com_velocity": 0.05, "max_com_acceleration": 0.1}
 
 
+# events marked on the plots (the marks of Demo.event), with short labels
+PLOT_LABELS = {"beta": "beta 1 -> 0.5", "wrist_out": "wrist +10 cm", "wrist_back": "wrist back",
+               "com_right": "CoM 70 % right", "swing": "swing_foot l_sole", "com_over": "CoM over r_sole",
+               "lift": "lift", "down": "down", "swing_end": "double support", "com_back": "CoM back",
+               "kill": "kill -9 IK", "restart": "restart IK"}
+
+
 class DemoError(RuntimeError):
     """The scenario cannot go on (a process died, something did not happen in time); the run still reports."""
 
@@ -53,7 +60,7 @@ class Timing:
     com_fraction: float = 0.7  # CoM shift in double support: this fraction of the way to the right sole's centre
     lift: float = 0.05  # swing foot rise [m]
     lift_hold: float = 1.0  # the foot stays up this long
-    settle: float = 0.5  # after a CoM shift or a touchdown
+    settle: float = 0.5  # after a CoM shift, a touchdown, a motion
     kill_after: float = 0.4  # kill -9 the IK this long into the wrist motion
     dead: float = 2.0  # the IK stays dead this long
     end: float = 1.0  # stand at the end
@@ -368,6 +375,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
     parser.add_argument("--beta", type=float, default=t.beta, help="posture_beta after the switch")
     parser.add_argument("--beta-settle", type=float, default=t.beta_settle, help="after the beta switch [s]")
     parser.add_argument("--lift-hold", type=float, default=t.lift_hold, help="the swing foot stays up [s]")
+    parser.add_argument("--settle", type=float, default=t.settle, help="pause after a CoM shift or touchdown [s]")
     parser.add_argument("--restart-from-config", action="store_true",
                         help="restart the IK with config/wbc.yaml only (posture_beta 1), not the values it ran with")
     parser.add_argument("--video", default=None, metavar="FILE.mp4", help="render the run offscreen into an MP4")
@@ -378,7 +386,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
 def _timing(args) -> Timing:
     t = Timing()
     for name, attr in (("stand", "stand"), ("beta", "beta"), ("beta_settle", "beta_settle"),
-                       ("lift_hold", "lift_hold")):
+                       ("lift_hold", "lift_hold"), ("settle", "settle")):
         value = getattr(args, name, None)
         if value is not None:
             setattr(t, attr, float(value))
@@ -553,14 +561,10 @@ def summarize(rec, demo: Demo, run_dir: Path, wall: float, phases, timing: Timin
     summary["events"] = [[round(t, 3), label] for t, label in events]
     write_summary(run_dir, summary)
     _save_series(rec, run_dir, events, marks)
-    marked = [(t, _short(label)) for t, label in events if not label.startswith(("simulation", "end", "IK running"))]
+    marked = [(t, PLOT_LABELS[name]) for name, t in marks.items() if name in PLOT_LABELS]
     plots = plot_stand(rec, run_dir, marked)
     plots += plot_demo(rec, run_dir, marked, truth, swing)
     return summary, plots
-
-
-def _short(label: str) -> str:
-    return label.split(" (")[0]
 
 
 def _save_series(rec, run_dir: Path, events, marks) -> Path:
@@ -575,10 +579,48 @@ def _save_series(rec, run_dir: Path, events, marks) -> Path:
     return path
 
 
+class SavedRun:
+    """A finished run read back from its series.npz and summary.json (same `array`/`keys` as the Recorder)."""
+
+    def __init__(self, run_dir):
+        self.run_dir = Path(run_dir)
+        data = np.load(self.run_dir / "series.npz")
+        self.summary = json.loads((self.run_dir / "summary.json").read_text())
+        self._arrays = {k: data[k] for k in data.files}
+        self.marks = dict(zip(self._arrays["mark_names"].tolist(), self._arrays["mark_times"].tolist()))
+        self.events = list(zip(self._arrays["event_times"].tolist(), self._arrays["event_labels"].tolist()))
+
+    def array(self, key) -> np.ndarray:
+        return self._arrays.get(key, np.zeros((0, 1)))
+
+    def keys(self) -> list[str]:
+        return [k for k in self._arrays if not k.startswith(("event_", "mark_"))]
+
+
+def replot(run_dir) -> int:
+    """Summary and plots again from a run's saved series (e.g. after a change of report.py)."""
+    saved = SavedRun(run_dir)
+    s = saved.summary
+    demo = argparse.Namespace(marks=saved.marks, events=saved.events,
+                              restart={k: s[k] for k in ("restart_jump_rad", "restart_jump_vs_last_solution_rad",
+                                                         "ik_down_s") if k in s})
+    extra = {k: s.get(k) for k in ("domain_id", "ik", "video", "bag")}
+    summary, plots = summarize(saved, demo, saved.run_dir, s.get("wall_time_s", 0.0), s.get("phases", ["stand"])[1:],
+                               Timing(), s.get("error"), extra)
+    print(json.dumps(summary, indent=1))
+    print("plots: " + ", ".join(p.name for p in plots))
+    return 0
+
+
 def main(argv=None) -> int:
     parser = add_arguments(argparse.ArgumentParser(prog="python -m coman_bringup.demo", description=__doc__,
                                                    formatter_class=argparse.RawDescriptionHelpFormatter))
-    return run_demo(parser.parse_args(argv))
+    parser.add_argument("--replot", metavar="RUN_DIR", default=None,
+                        help="no run: summary and plots again from RUN_DIR/series.npz")
+    args = parser.parse_args(argv)
+    if args.replot:
+        return replot(args.replot)
+    return run_demo(args)
 
 
 if __name__ == "__main__":

@@ -87,10 +87,7 @@ def plot_stand(rec, run_dir: Path, events=()) -> list[Path]:
         axes[1].plot(odom[:, 0], np.degrees(_tilt(odom[:, 4:8])))
         axes[1].set_ylabel("pelvis tilt [deg]")
         axes[1].set_xlabel("sim time [s]")
-        for t, label in events:
-            for ax in axes:
-                ax.axvline(t, color="k", ls="--", lw=0.8)
-            axes[0].annotate(label, (t, axes[0].get_ylim()[1]), fontsize=8, rotation=90, va="top")
+        _mark_events(axes, events)
         fig.suptitle("COMAN base (ground truth)")
         fig.tight_layout()
         paths.append(Path(run_dir) / "base.png")
@@ -98,9 +95,10 @@ def plot_stand(rec, run_dir: Path, events=()) -> list[Path]:
         plt.close(fig)
     ft = {k: rec.array(f"ft_{k}") for k in ("l_ankle", "r_ankle")}
     if all(len(v) > 1 for v in ft.values()):
-        fig, ax = plt.subplots(figsize=(9, 3.5))
+        fig, ax = plt.subplots(figsize=(9, 4.5))
         for k, v in ft.items():
             ax.plot(v[:, 0], v[:, 3], label=f"{k} F_z")
+        _mark_events(ax, events)
         ax.set_xlabel("sim time [s]")
         ax.set_ylabel("normal force [N]")
         ax.legend()
@@ -222,12 +220,20 @@ def ik_tick_times(rec) -> dict:
 
 
 def _mark_events(axes, events, label_axis=0):
+    """Dashed lines at the events on every axis, labels along the top of one (above the plot area)."""
     axes = np.atleast_1d(axes)
-    for t, label in events:
+    ax0 = axes[label_axis]
+    merged = []  # events closer than 0.15 s share one line and one label
+    for t, label in sorted(events):
+        if merged and t - merged[-1][0] < 0.15:
+            merged[-1] = (merged[-1][0], merged[-1][1] + " / " + label)
+        else:
+            merged.append((t, label))
+    for t, label in merged:
         for ax in axes:
             ax.axvline(t, color="k", ls="--", lw=0.6, alpha=0.6)
-        top = axes[label_axis].get_ylim()[1]
-        axes[label_axis].annotate(label, (t, top), fontsize=6.5, rotation=90, va="top", ha="right")
+        ax0.annotate(label, (t, 1.0), xycoords=("data", "axes fraction"), xytext=(0, 3), textcoords="offset points",
+                     fontsize=6.5, rotation=45, va="bottom", ha="left")
 
 
 def plot_demo(rec, run_dir: Path, events, truth: dict, swing=None) -> list[Path]:
@@ -287,12 +293,12 @@ def plot_demo(rec, run_dir: Path, events, truth: dict, swing=None) -> list[Path]
         paths.append(run_dir / "support_polygon.png")
         fig.savefig(paths[-1], dpi=110)
         plt.close(fig)
-        fig, ax = plt.subplots(figsize=(10, 3.5))
+        fig, ax = plt.subplots(figsize=(10, 4.5))
         ax.plot(t, truth["tau_g_norm"], lw=1)
         ax.set_ylabel("||g(q)|| joints [N m]")
         ax.set_xlabel("robot time [s]")
         _mark_events(ax, events)
-        ax.set_title("gravity torques of the measured joints (pinocchio, free-flyer model)")
+        fig.suptitle("gravity torques of the measured joints (pinocchio, free-flyer model)")
         fig.tight_layout()
         paths.append(run_dir / "tau_gravity.png")
         fig.savefig(paths[-1], dpi=110)
@@ -301,10 +307,12 @@ def plot_demo(rec, run_dir: Path, events, truth: dict, swing=None) -> list[Path]
     if len(d) > 1 and d.shape[1] >= 5:
         d = d[d[:, 1] > 0]
         fig, ax = plt.subplots(figsize=(7, 3.5))
-        bins = np.linspace(0, max(float(d[:, 4].max()), float(d[:, 3].max())) * 1.05 + 1, 30)
+        lo, hi = max(1.0, float(d[:, 3:5].min())), float(d[:, 3:5].max())
+        bins = np.geomspace(lo / 1.2, hi * 1.2, 30)
         ax.hist(d[:, 3], bins=bins, alpha=0.7, label="p50 of each second")
         ax.hist(d[:, 4], bins=bins, alpha=0.7, label="p99 of each second")
-        ax.set_xlabel("IK tick time [us] (/diagnostics, 250 ticks per second)")
+        ax.set_xscale("log")
+        ax.set_xlabel("IK tick time [us] (/diagnostics: p50 and p99 over the 250 ticks of each second)")
         ax.set_ylabel("seconds of robot time")
         ax.legend(fontsize=8)
         fig.tight_layout()

@@ -1,0 +1,233 @@
+"""`coman demo` end to end: one shortened run of the real graph (lockstep, every node its own process, the bag
+recorder too), then its summary, recorded series and bag are checked; plus the bag writer and the support-polygon
+helpers without DDS.
+
+The run: stand 1 s, posture_beta 1 -> 0.5, the balance phase (CoM over the right foot, swing_foot:=l_sole, the
+left foot 5 cm up and down, back to double support) and the IK's kill -9 / restart during a wrist motion; the
+teleop wrist phase is left out for time (the restart phase drives the wrist through /cmd_vel too).
+"""
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from coman_bringup.bag import BagWriter, bag_info, read_messages
+from coman_bringup.report import frame_positions, ground_truth_series
+from coman_bringup.scenario import polygon_margin, support_geometry
+from coman_description import load_description
+
+DESC = load_description()
+DEMO_TIMEOUT_S = 420.0  # wall; a run takes ~2 min on the 2 shared cores
+
+
+def _domain() -> int:
+    try:  # the per-worker domain cycle of conftest (no crosstalk with other graph tests of this worker)
+        import conftest
+
+        return next(conftest._DOMAINS)
+    except (ImportError, AttributeError):
+        return 99
+
+
+class DemoRun:
+    def __init__(self, out: Path):
+        self.out = out
+        self.bag = out / "bag"
+        self.log = out / "demo.log"
+        self.returncode = None
+        self.run_dir = None
+        self.summary = None
+        self.series = None
+
+    def start(self, domain: int):
+        argv = [sys.executable, "-m", "coman_bringup.demo", "--phases", "beta,balance,restart", "--stand", "1.0",
+                "--beta", "0.5", "--beta-settle", "1.5", "--lift-hold", "0.4", "--settle", "0.3", "--out", str(self.out), "--bag",
+                str(self.bag), "--domain", str(domain)]
+        with open(self.log, "wb") as log:
+            t0 = time.monotonic()
+            proc = subprocess.Popen(argv, stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
+                                    env=dict(os.environ, PYTHONUNBUFFERED="1"))
+            try:
+                self.returncode = proc.wait(DEMO_TIMEOUT_S)
+            except subprocess.TimeoutExpired:
+                proc.kill()  # its own session: the graph's children are stopped by the demo's finally, if alive
+                proc.wait()
+            self.wall_s = time.monotonic() - t0
+        runs = sorted(self.out.glob("*-demo"))
+        if runs:
+            self.run_dir = runs[-1]
+            path = self.run_dir / "summary.json"
+            if path.exists():
+                self.summary = json.loads(path.read_text())
+            npz = self.run_dir / "series.npz"
+            if npz.exists():
+                self.series = dict(np.load(npz))
+        return self
+
+    def explain(self) -> str:
+        return self.log.read_text()[-6000:] if self.log.exists() else "no demo log"
+
+
+@pytest.fixture(scope="module")
+def demo(tmp_path_factory):
+    run = DemoRun(tmp_path_factory.mktemp("demo")).start(_domain())
+    assert run.summary is not None, f"no summary.json (rc {run.returncode}):\n{run.explain()}"
+    return run
+
+
+def _marks(series) -> dict:
+    return dict(zip(series["mark_names"].tolist(), series["mark_times"].tolist()))
+
+
+def _errors_mm(series, task, t0, t1):
+    a = series[f"error_{task}"]
+    sel = (a[:, 0] >= t0) & (a[:, 0] <= t1)
+    return 1e3 * np.linalg.norm(a[sel, 1:4], axis=1)
+
+
+# ============================================================================================ the demo run
+def test_demo_summary_robot_standing_and_restart_without_jump(demo):
+    s = demo.summary
+    assert demo.returncode == 0, demo.explain()
+    assert "error" not in s, s.get("error")
+    assert s["fell"] is False
+    assert s["phases"] == ["stand", "beta", "balance", "restart"]
+    assert s["sim_time_s"] > 8.0 and 0.0 < s["real_time_factor"] < 5.0
+    assert s["pelvis_height_drop_mm"] < 20.0  # single support sinks the compliant stance leg a few mm
+    assert s["max_foot_slip_mm"] < 5.0
+    assert s["restart_jump_rad"] < 1e-3, s["restart_jump_rad"]
+    assert 1.9 < s["ik_down_s"] < 5.0  # killed for 2 s, then the new process's start-up
+    assert s["ik_tick_p50_us"] > 0 and s["ik_tick_p99_us"] >= s["ik_tick_p50_us"] and s["ik_failed_cycles"] == 0
+    for task in ("l_wrist", "r_wrist", "com"):
+        assert s["max_task_error"][task]["position_mm"] < 2.0, (task, s["max_task_error"])
+    # the swing foot's reference moves at up to 0.2 m/s (the IK's filter): level 1 lags it by ~2 mm at most
+    assert s["max_task_error"]["l_sole"]["position_mm"] < 5.0, s["max_task_error"]
+    labels = [label for _, label in s["events"]]
+    assert any(label.startswith("kill -9 wbc") for label in labels)
+    assert any(label.startswith("restart wbc") for label in labels)
+    for name in ("task_errors", "support_polygon", "tau_gravity", "torques", "ik_tick_times"):
+        assert (demo.run_dir / f"{name}.png").stat().st_size > 10_000, name
+
+
+def test_beta_switch_lowers_gravity_torques_while_wrists_and_com_hold(demo):
+    s, series = demo.summary, demo.series
+    before, after = s["tau_gravity_norm_before_Nm"], s["tau_gravity_norm_after_Nm"]
+    assert after <= 0.90 * before, (before, after)  # measured 6.61 -> 5.86 N m (-11 %)
+    m = _marks(series)
+    for task in ("l_wrist", "r_wrist", "com"):
+        err = _errors_mm(series, task, m["beta"], m["beta_settled"])
+        assert len(err) > 20 and err.max() < 2.0, (task, err.max())
+    # in the simulation (ground truth) too: the posture changes, the wrists and the CoM stay (measured < 0.1 mm)
+    js, odom = series["joint_states"], series["odom"]
+    picks = odom[[np.searchsorted(odom[:, 0], m["beta"] - 0.05), np.searchsorted(odom[:, 0], m["beta_settled"]) - 1]]
+    frames = frame_positions(js, picks, frames=("l_wrist", "r_wrist"))
+    truth = ground_truth_series(js, picks, period_s=0.0)
+    for name, p in list(frames.items()) + [("com", truth["com"])]:
+        assert np.linalg.norm(p[1] - p[0]) < 2e-3, (name, p[1] - p[0])
+    assert truth["tau_g_norm"][1] < 0.9 * truth["tau_g_norm"][0]
+
+
+def test_swing_foot_rises_5cm_and_comes_back_down_with_the_robot_standing(demo):
+    s, series = demo.summary, demo.series
+    m = _marks(series)
+    truth = ground_truth_series(series["joint_states"], series["odom"], period_s=0.01)
+    t, z = truth["t"], truth["l_sole"][:, 2]
+    z0 = z[np.searchsorted(t, m["lift"])]
+    up = (t >= m["lifted"]) & (t <= m["down"])
+    assert up.any() and np.abs(z[up] - z0 - 0.05).max() < 0.005, (z[up] - z0).min()  # 5 cm +- 5 mm, held
+    after = (t >= m["touchdown"] + 0.2) & (t <= m["swing_end"])
+    assert np.abs(z[after] - z0).max() < 0.002  # back on the floor
+    assert s["swing_foot_touchdown_offset_mm"] < 5.0
+    # the left foot carried (nearly) nothing while up, and both feet carry the robot again at the end
+    fl, fr = series["ft_l_ankle"], series["ft_r_ankle"]
+    air_l = (fl[:, 0] >= m["lifted"]) & (fl[:, 0] <= m["down"])
+    air_r = (fr[:, 0] >= m["lifted"]) & (fr[:, 0] <= m["down"])
+    assert fl[air_l, 3].max() < 5.0 and fr[air_r, 3].min() > 250.0
+    assert fl[-1, 3] > 80.0 and fr[-1, 3] > 80.0
+    assert s["single_support_com_margin_mm"] > 20.0  # CoM inside the right sole all the while
+    assert s["fell"] is False
+
+
+def test_demo_bag_reads_back_with_every_topic_and_its_messages(demo):
+    s = demo.summary
+    info = bag_info(demo.bag)
+    assert info["storage"] == "mcap" and info["files"] == ["bag.mcap"]
+    topics = info["topics"]
+    expected = {"/joint_states": "sensor_msgs/msg/JointState", "/clock": "rosgraph_msgs/msg/Clock",
+                "/imu/data": "sensor_msgs/msg/Imu", "/ground_truth/odom": "nav_msgs/msg/Odometry",
+                "/cartesian/solution": "sensor_msgs/msg/JointState", "/cmd_vel": "geometry_msgs/msg/Twist",
+                "/cartesian/r_wrist/velocity_reference": "geometry_msgs/msg/TwistStamped",
+                "/cartesian/l_sole/reference": "geometry_msgs/msg/PoseStamped",
+                "/cartesian/com/task_error": "std_msgs/msg/Float64MultiArray",
+                "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray",
+                "/parameter_events": "rcl_interfaces/msg/ParameterEvent", "/rosout": "rcl_interfaces/msg/Log"}
+    for limb in DESC.limbs:
+        expected[f"/impedance/{limb}/command"] = "sensor_msgs/msg/JointState"
+    for ft in ("l_ankle", "r_ankle", "l_arm", "r_arm"):
+        expected[f"/ft/{ft}"] = "geometry_msgs/msg/WrenchStamped"
+    for topic, kind in expected.items():
+        assert topics.get(topic, {}).get("type") == kind, (topic, topics.get(topic))
+    # log time = the robot's clock: the bag spans the run, and the 1 kHz topics have one message per step
+    sim = s["sim_time_s"]
+    assert abs(info["end_s"] - sim) < 0.5
+    steps = sim * 1000.0
+    for topic in ["/joint_states", "/ground_truth/odom", "/imu/data"] + [f"/impedance/{l}/command" for l in DESC.limbs]:
+        assert 0.97 * steps <= topics[topic]["count"] <= steps + 200, (topic, topics[topic]["count"], steps)
+    # /clock: every 10 steps, and at 100 Hz of wall time while the bridge holds t = 0 for the limbs to answer
+    assert 0.97 * sim * 100 <= topics["/clock"]["count"] <= sim * 100 + 1000
+    ik_alive = sim - s["ik_down_s"]
+    assert 0.85 * 250 * ik_alive <= topics["/cartesian/solution"]["count"] <= 250 * sim
+    assert topics["/cartesian/l_sole/reference"]["count"] == 2  # up and down
+    assert topics["/cmd_vel"]["count"] > 10
+    # messages decode; the last joint state names the 29 joints at the end of the run
+    last = None
+    for topic, t_ns, msg in read_messages(demo.bag, topics={"/joint_states"}):
+        last = (t_ns, msg)
+    assert list(last[1].name) == list(DESC.joint_names) and len(last[1].position) == 29
+    stamp = last[1].header.stamp.sec + 1e-9 * last[1].header.stamp.nanosec
+    assert abs(stamp - t_ns * 1e-9) < 0.01
+
+
+# ============================================================================================ without DDS
+def test_bag_writer_round_trip_of_raw_cdr(tmp_path):
+    bag = BagWriter(tmp_path / "b")
+    assert bag.add_topic("/joint_states", "sensor_msgs/msg/JointState")
+    assert bag.add_topic("/note", "std_msgs/msg/String")
+    assert not bag.add_topic("/mystery", "no_pkg/msg/Nothing")
+    store = bag.typestore
+    T = store.types
+    for k in range(5):
+        header = T["std_msgs/msg/Header"](stamp=T["builtin_interfaces/msg/Time"](sec=k, nanosec=0), frame_id="")
+        msg = T["sensor_msgs/msg/JointState"](header=header, name=["a", "b"], position=np.array([float(k), -k]),
+                                              velocity=np.zeros(2), effort=np.zeros(2))
+        bag.write("/joint_states", k * 1_000_000_000, bytes(store.serialize_cdr(msg, "sensor_msgs/msg/JointState")))
+    note = store.serialize_cdr(T["std_msgs/msg/String"](data="hello"), "std_msgs/msg/String")
+    bag.write("/note", 2_500_000_000, bytes(note))
+    bag.close()
+    info = bag_info(tmp_path / "b")
+    assert info["topics"] == {"/joint_states": {"type": "sensor_msgs/msg/JointState", "count": 5},
+                              "/note": {"type": "std_msgs/msg/String", "count": 1}}
+    assert (tmp_path / "b" / "metadata.yaml").exists() and info["storage"] == "mcap"
+    got = [(topic, t, msg) for topic, t, msg in read_messages(tmp_path / "b")]
+    assert [topic for topic, _, _ in got] == ["/joint_states"] * 3 + ["/note"] + ["/joint_states"] * 2
+    assert got[3][2].data == "hello" and list(got[-1][2].position) == [4.0, -4.0]
+
+
+def test_support_geometry_soles_are_20_by_10_cm_and_the_margin_is_signed():
+    g = support_geometry(DESC.home)
+    for sole in ("l_sole", "r_sole"):
+        c = g[sole]["corners"]
+        assert np.linalg.norm(c[0] - c[1]) == pytest.approx(0.10, abs=1e-6)  # width
+        assert np.linalg.norm(c[1] - c[2]) == pytest.approx(0.20, abs=1e-6)  # length
+        assert np.abs(c[:, 2]).max() < 1e-3  # on the floor of the IK's world
+    assert g["l_sole"]["centre"][1] == pytest.approx(-g["r_sole"]["centre"][1], abs=1e-6)  # about the midpoint
+    r = g["r_sole"]
+    assert polygon_margin(r["centre"], r["corners"]) == pytest.approx(0.05, abs=1e-6)
+    assert polygon_margin(g["com"], r["corners"]) < 0  # at home the CoM is between the feet, not over one
