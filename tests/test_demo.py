@@ -8,6 +8,7 @@ teleop wrist phase is left out for time (the restart phase drives the wrist thro
 """
 from __future__ import annotations
 
+import importlib.util
 import json
 import os
 import subprocess
@@ -24,6 +25,8 @@ from coman_bringup.scenario import polygon_margin, support_geometry
 from coman_description import load_description
 
 DESC = load_description()
+HAVE_ROSBAGS = importlib.util.find_spec("rosbags") is not None  # requirements.txt; without it no bag is written
+needs_rosbags = pytest.mark.skipif(not HAVE_ROSBAGS, reason="rosbags (PyPI) is not installed")
 DEMO_TIMEOUT_S = 420.0  # wall; a run takes ~2 min on the 2 shared cores
 
 
@@ -48,8 +51,8 @@ class DemoRun:
 
     def start(self, domain: int):
         argv = [sys.executable, "-m", "coman_bringup.demo", "--phases", "beta,balance,restart", "--stand", "1.0",
-                "--beta", "0.5", "--beta-settle", "1.5", "--lift-hold", "0.4", "--settle", "0.3", "--out", str(self.out), "--bag",
-                str(self.bag), "--domain", str(domain)]
+                "--beta", "0.5", "--beta-settle", "1.5", "--lift-hold", "0.4", "--settle", "0.3", "--out", str(self.out),
+                "--domain", str(domain)] + (["--bag", str(self.bag)] if HAVE_ROSBAGS else [])
         with open(self.log, "wb") as log:
             t0 = time.monotonic()
             proc = subprocess.Popen(argv, stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
@@ -155,6 +158,7 @@ def test_swing_foot_rises_5cm_and_comes_back_down_with_the_robot_standing(demo):
     assert s["fell"] is False
 
 
+@needs_rosbags
 def test_demo_bag_reads_back_with_every_topic_and_its_messages(demo):
     s = demo.summary
     info = bag_info(demo.bag)
@@ -196,6 +200,7 @@ def test_demo_bag_reads_back_with_every_topic_and_its_messages(demo):
 
 
 # ============================================================================================ without DDS
+@needs_rosbags
 def test_bag_writer_round_trip_of_raw_cdr(tmp_path):
     bag = BagWriter(tmp_path / "b")
     assert bag.add_topic("/joint_states", "sensor_msgs/msg/JointState")

@@ -19,6 +19,7 @@ by the bridge's renderer process; `--bag DIR`: every topic as a ROS 2 bag (MCAP)
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import json
 import random
 import sys
@@ -431,6 +432,12 @@ def run_demo(args) -> int:
     if bag_path is not None and bag_path.exists():
         print(f"coman demo: {bag_path} exists; a bag needs a new directory")
         return 2
+    for wanted, module, package in ((bag_path, "rosbags", "rosbags"), (video, "imageio_ffmpeg", "imageio-ffmpeg"),
+                                    (video, "imageio", "imageio")):
+        if wanted and importlib.util.find_spec(module) is None:
+            print(f"coman demo: --{'bag' if module == 'rosbags' else 'video'} needs the Python package {package} "
+                  "(requirements.txt)")
+            return 2
     print(f"coman demo: headless, lockstep; phases {', '.join(['stand'] + phases) if use_ik else 'stand (no IK)'}; "
           f"domain {domain}; output {run_dir}" + (f"; video {video}" if video else "")
           + (f"; bag {bag_path}" if bag_path else ""), flush=True)
@@ -470,9 +477,12 @@ def run_demo(args) -> int:
                 pass  # stopped last by stop_all (it was started first): it records until the end
             graph.stop_all()
             rec.close()
-    summary, plots = summarize(rec, demo, run_dir, wall, phases, timing, error,
-                               {"domain_id": domain, "ik": use_ik, "video": video, "bag": str(bag_path) if bag_path
-                                else None})
+    extra = {"domain_id": domain, "ik": use_ik, "video": str(Path(video).resolve()) if video else None,
+             "bag": str(bag_path) if bag_path else None}
+    if video:
+        path = Path(video)
+        extra["video_bytes"] = path.stat().st_size if path.exists() else 0  # 0: see logs/sim_bridge.log
+    summary, plots = summarize(rec, demo, run_dir, wall, phases, timing, error, extra)
     if bag_path is not None and bag_path.exists():
         from coman_bringup.bag import bag_info
 
