@@ -473,9 +473,7 @@ def run_demo(args) -> int:
             print(f"coman demo: {error}", flush=True)
         finally:
             wall = time.monotonic() - demo.wall_start
-            if bag_path is not None and "bag" in graph.nodes:
-                pass  # stopped last by stop_all (it was started first): it records until the end
-            graph.stop_all()
+            graph.stop_all()  # the bag recorder last (it was started first): it records until the end
             rec.close()
     extra = {"domain_id": domain, "ik": use_ik, "video": str(Path(video).resolve()) if video else None,
              "bag": str(bag_path) if bag_path else None}
