@@ -30,13 +30,9 @@ needs_rosbags = pytest.mark.skipif(not HAVE_ROSBAGS, reason="rosbags (PyPI) is n
 DEMO_TIMEOUT_S = 420.0  # wall; a run takes ~2 min on the 2 shared cores
 
 
-def _domain() -> int:
-    try:  # the per-worker domain cycle of conftest (no crosstalk with other graph tests of this worker)
-        import conftest
-
-        return next(conftest._DOMAINS)
-    except (ImportError, AttributeError):
-        return 99
+# ROS_DOMAIN_ID of the demo run: outside conftest's 1..100 (the per-test domains of all xdist workers), so no
+# other graph test of this session can share it; this module is its only user.
+DEMO_DOMAIN = 101
 
 
 class DemoRun:
@@ -80,7 +76,7 @@ class DemoRun:
 
 @pytest.fixture(scope="module")
 def demo(tmp_path_factory):
-    run = DemoRun(tmp_path_factory.mktemp("demo")).start(_domain())
+    run = DemoRun(tmp_path_factory.mktemp("demo")).start(DEMO_DOMAIN)
     assert run.summary is not None, f"no summary.json (rc {run.returncode}):\n{run.explain()}"
     return run
 

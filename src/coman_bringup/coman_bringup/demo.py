@@ -8,10 +8,12 @@ it only through topics and parameter services, as a user's program would:
             level mixes the M(q)-weighted posture with the minimum effort, the gravity torques go down)
   wrist     the right wrist 10 cm forward through /cmd_vel (teleop_node -> /cartesian/r_wrist/velocity_reference)
             and back
-  balance   CoM over the right foot (/cartesian/com/reference), swing_foot:=l_sole, the left foot 5 cm up
-            (/cartesian/l_sole/reference) and down, swing_foot:=none, CoM back to the middle
-  restart   the wrist moving through /cmd_vel, kill -9 of the IK, 2 s on the impedance nodes alone, restart;
-            posture_beta set again (a restarted IK starts from config/wbc.yaml), the wrist back to where it was
+  balance   CoM 70 % of the way to the right sole's centre (/cartesian/com/reference), swing_foot:=l_sole, CoM
+            over the right sole, the left foot 5 cm up (/cartesian/l_sole/reference) and down, swing_foot:=none,
+            CoM back to the middle
+  restart   the wrist moving through /cmd_vel, kill -9 of the IK, 2 s on the impedance nodes alone, restart
+            with the posture_beta it ran with (--restart-from-config: config/wbc.yaml's, then set again), the
+            wrist back to where it was
 Progress: one line per event and per second of robot time. Summary printed and written to
 out/<run>/summary.json, the recorded series to series.npz, PNG plots. `--video F.mp4`: offscreen MP4 rendered
 by the bridge's renderer process; `--bag DIR`: every topic as a ROS 2 bag (MCAP) by a recorder process.
@@ -37,6 +39,7 @@ REF_TIMEOUT_S = 10.0  # sim seconds a motion may take before the demo gives up o
 # 0.5 m/s^2, which make the compliant robot sway by +-10 mm about the target and peel the unloaded foot off the
 # floor (measured; docs/demo.md)
 IK_PARAMS = {"max_com_velocity": 0.05, "max_com_acceleration": 0.1}
+NO_IK_DURATION_S = 10.0  # --no-ik without --duration: stand this long
 
 
 # events marked on the plots (the marks of Demo.event), with short labels
@@ -366,7 +369,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
     """The options of `coman demo` (cli.py's demo sub-parser)."""
     t = Timing()
     parser.add_argument("--duration", type=float, default=0.0,
-                        help="at least this much robot time: stand at the end until then (with --no-ik: the run)")
+                        help="at least this much robot time: stand at the end until then (--no-ik: the run, "
+                        f"default {NO_IK_DURATION_S:g} s)")
     parser.add_argument("--domain", type=int, default=None, help="ROS_DOMAIN_ID (default: a random free-ish id)")
     parser.add_argument("--out", default=None, help="where run folders go (default ./out)")
     parser.add_argument("--no-ik", action="store_true", help="the robot only: bridge and impedance nodes, standing")
@@ -426,6 +430,7 @@ def run_demo(args) -> int:
     use_ik = not args.no_ik
     phases = _phases(args) if use_ik else []
     timing = _timing(args)
+    duration = float(args.duration or (0.0 if use_ik else NO_IK_DURATION_S))
     video = getattr(args, "video", None)
     bag = getattr(args, "bag", None)
     bag_path = Path(bag).resolve() if bag else None
@@ -462,10 +467,10 @@ def run_demo(args) -> int:
                 demo.wait(cond=lambda: demo.latest_ref("r_wrist") is not None and demo.latest_ref("com") is not None
                           and "solution" in rec.latest, timeout_s=30.0, what="the IK's first outputs")
                 demo.event("IK running: initial targets = present poses, double support")
-            demo.wait(until=timing.stand if use_ik else max(args.duration, timing.stand))
+            demo.wait(until=timing.stand if use_ik else max(duration, timing.stand))
             for phase in phases:
                 getattr(demo, f"phase_{phase}")()
-            end = max(demo.now + (timing.end if use_ik else 0.0), args.duration or 0.0)
+            end = max(demo.now + (timing.end if use_ik else 0.0), duration)
             demo.wait(until=end)
             demo.event("end")
         except DemoError as exc:
