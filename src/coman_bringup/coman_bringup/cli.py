@@ -1,7 +1,7 @@
 """The `coman` command: start the graph, run the headless demo, report.
 
   coman up     [--mode realtime|lockstep] [--no-ik] [--viewer]   start the graph, show who is alive, Ctrl-C stops
-  coman demo   [--duration S] [--out DIR]                         headless scenario, summary.json + plots
+  coman demo   [--video F.mp4] [--bag DIR] [--out DIR] [--no-ik]  the paper's experiment, summary.json + plots
   coman teleop                                                    keyboard teleoperation of a wrist, foot or the CoM
   coman target r_wrist --dx 0.05                                  one reference relative to the current one
 
@@ -110,10 +110,9 @@ def main(argv=None) -> int:
     up.add_argument("--out", default=None, help="where run folders go (default ./out)")
     up.set_defaults(func=cmd_up)
     demo = sub.add_parser("demo", help="headless demo scenario with summary and plots")
-    demo.add_argument("--duration", type=float, default=10.0, help="simulated seconds")
-    demo.add_argument("--domain", type=int, default=None, help="ROS_DOMAIN_ID (default: a random free-ish id)")
-    demo.add_argument("--out", default=None, help="where run folders go (default ./out)")
-    demo.add_argument("--no-ik", action="store_true", help="the robot only: bridge and impedance nodes")
+    from coman_bringup.demo import add_arguments
+
+    add_arguments(demo)
     demo.set_defaults(func=cmd_demo)
     teleop = sub.add_parser("teleop", help="drive a wrist, a foot or the CoM with the keys of this terminal")
     teleop.add_argument("--task", default="r_wrist", choices=("l_wrist", "r_wrist", "l_sole", "r_sole", "com"))

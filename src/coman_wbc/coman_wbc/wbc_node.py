@@ -133,12 +133,12 @@ class WbcNode(Node):
         declare(self, "velocity_timeout_s", 0.1, "a velocity reference is valid this long [s]", low=0.01, high=2.0)
         declare(self, "monitor_rate", 50.0, "rate of current_reference/task_error/com_position [Hz]",
                 low=1.0, high=500.0)
-        declare(self, "max_linear_velocity", 0.2, "reference filter [m/s]", low=0.001, high=2.0)
-        declare(self, "max_linear_acceleration", 1.0, "reference filter [m/s^2]", low=0.01, high=20.0)
-        declare(self, "max_angular_velocity", 1.0, "reference filter [rad/s]", low=0.001, high=10.0)
-        declare(self, "max_angular_acceleration", 4.0, "reference filter [rad/s^2]", low=0.01, high=100.0)
-        declare(self, "max_com_velocity", 0.1, "CoM reference filter [m/s]", low=0.001, high=1.0)
-        declare(self, "max_com_acceleration", 0.5, "CoM reference filter [m/s^2]", low=0.01, high=10.0)
+        declare(self, "max_linear_velocity", 0.2, "reference filter [m/s]", low=0.001, high=2.0, read_only=True)
+        declare(self, "max_linear_acceleration", 1.0, "reference filter [m/s^2]", low=0.01, high=20.0, read_only=True)
+        declare(self, "max_angular_velocity", 1.0, "reference filter [rad/s]", low=0.001, high=10.0, read_only=True)
+        declare(self, "max_angular_acceleration", 4.0, "reference filter [rad/s^2]", low=0.01, high=100.0, read_only=True)
+        declare(self, "max_com_velocity", 0.1, "CoM reference filter [m/s]", low=0.001, high=1.0, read_only=True)
+        declare(self, "max_com_acceleration", 0.5, "CoM reference filter [m/s^2]", low=0.01, high=10.0, read_only=True)
         for task in GAIN_TASKS:
             declare(self, f"{task}.lambda", 1.0, f"gain of {task} (per tick, 0..1)", low=0.0, high=1.0)
             declare(self, f"{task}.active", task != "swing_foot", f"{task} is in the stack")
@@ -279,6 +279,9 @@ class WbcNode(Node):
         self.ik.set_posture_beta(self._param("posture_beta"))
         self.ik.constraint("velocity_limits").alpha = self._param("alpha_1")
         self.ik.reset(q, hold=True)
+        # The initial targets are the present values, the posture's included (the paper's setup): a restarted
+        # IK then starts where the limbs are and the posture does not pull the robot back to home at once.
+        self.ik.set_reference("postural", joints)
         self._make_filters()
 
     def _make_filters(self):
