@@ -42,7 +42,8 @@ CARTESIAN_TOPICS = ("l_wrist", "r_wrist", "l_sole", "r_sole")
 SOLES = ("l_sole", "r_sole")
 SWING_CHOICES = ("none",) + SOLES
 LEVEL_ONE = ("l_wrist", "r_wrist", "com", "swing_foot")  # tasks with their own weight parameter
-GAIN_TASKS = LEVEL_ONE + ("postural", "min_effort")
+LOWER_LEVEL = ("postural", "min_effort")
+GAIN_TASKS = LEVEL_ONE + LOWER_LEVEL
 QUAT_NORM_TOLERANCE = 1e-3
 # a late tick integrates over at most this many nominal periods (after a stall the robot must not lurch)
 MAX_TICK_STRETCH = 4.0
@@ -101,6 +102,8 @@ class WbcNode(Node):
         self.sim_time = 0.0
         self.next_tick = None
         self.last_tick_time = 0.0
+        self.seed_time = 0.0
+        self.ramping = True
         self.next_monitor = 0.0
         self.next_diagnostics = 0.0
         self.velocity_expiry: dict[str, float] = {}
@@ -128,6 +131,9 @@ class WbcNode(Node):
                 choices=SWING_CHOICES)
         declare(self, "alpha_1", 0.5, "velocity allocation: share of the velocity limits of level 1",
                 low=0.05, high=1.0)
+        declare(self, "start_ramp_s", 1.0, "after seeding, the gains of postural and min_effort ramp from 0 over "
+                "this robot time, so a (re)started IK does not move the robot towards the posture at once [s]",
+                low=0.0, high=10.0)
         declare(self, "seed_timeout_s", 1.0, "wait this long for the limbs' setpoints, then seed from "
                 "/joint_states [s, wall]", low=0.0, high=30.0)
         declare(self, "velocity_timeout_s", 0.1, "a velocity reference is valid this long [s]", low=0.01, high=2.0)
@@ -172,7 +178,8 @@ class WbcNode(Node):
         elif name == "swing_foot":
             self._set_swing_foot(value)
         elif name.endswith(".lambda"):
-            ik.set_gain(name.split(".")[0], float(value))
+            if not (self.ramping and name.split(".")[0] in LOWER_LEVEL):  # the ramp reads the parameter itself
+                ik.set_gain(name.split(".")[0], float(value))
         elif name.endswith(".weight"):
             ik.set_weight(name.split(".")[0], float(value))
         elif name.endswith(".active"):
@@ -257,6 +264,7 @@ class WbcNode(Node):
         self.started = True
         self.next_tick = self.sim_time + self.dt
         self.last_tick_time = self.sim_time
+        self.seed_time = self.sim_time
         self.get_logger().info(f"seeded q_d from {source}; initial targets = present poses; running")
 
     def _seed(self, joints: np.ndarray, imu_quat) -> None:
@@ -279,9 +287,6 @@ class WbcNode(Node):
         self.ik.set_posture_beta(self._param("posture_beta"))
         self.ik.constraint("velocity_limits").alpha = self._param("alpha_1")
         self.ik.reset(q, hold=True)
-        # The initial targets are the present values, the posture's included (the paper's setup): a restarted
-        # IK then starts where the limbs are and the posture does not pull the robot back to home at once.
-        self.ik.set_reference("postural", joints)
         self._make_filters()
 
     def _make_filters(self):
@@ -378,9 +383,21 @@ class WbcNode(Node):
         self.velocity_expiry[task] = self.sim_time + self._param("velocity_timeout_s")
 
     # ------------------------------------------------------------------ the cycle
+    def _ramp_lower_level(self) -> None:
+        """Gains of the last level ramped in after seeding: level 1 holds the present poses from the first tick
+        (zero error), but the posture's reference is the homing posture and the minimum effort has a gradient, and
+        at lambda 1 per tick either would move every joint at its velocity limit on the first tick."""
+        ramp = self._param("start_ramp_s")
+        if self.ramping:
+            s = 1.0 if ramp <= 0.0 else min(1.0, (self.sim_time - self.seed_time) / ramp)
+            for task in LOWER_LEVEL:
+                self.ik.set_gain(task, s * self._param(f"{task}.lambda"))
+            self.ramping = s < 1.0
+
     def _tick(self, dt: float):
         t0 = time.perf_counter()
         ik = self.ik
+        self._ramp_lower_level()
         for task, expiry in list(self.velocity_expiry.items()):
             if self.sim_time >= expiry:
                 f = self.filters[task]
