@@ -15,8 +15,13 @@ from coman_bringup.processes import Graph
 
 _WORKER = os.environ.get("PYTEST_XDIST_WORKER", "gw0")
 _WORKER_INDEX = int(_WORKER[2:]) if _WORKER.startswith("gw") and _WORKER[2:].isdigit() else 0
-# domains 1..100, split between up to 4 workers (25 ids each, reused cyclically)
-_DOMAINS = itertools.cycle(range(1 + 25 * (_WORKER_INDEX % 4), 26 + 25 * (_WORKER_INDEX % 4)))
+_WORKERS = max(1, int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1")))
+# Domains 1..100 split between the workers, each test a new one: a domain is reused only after a worker has run
+# 100 / workers graph tests (the suite has fewer), so a process or message a test left behind can never reach
+# a later test. (tests/test_demo.py uses 101.)
+_SHARE = 100 // min(_WORKERS, 4)
+_FIRST = 1 + _SHARE * (_WORKER_INDEX % 4)
+_DOMAINS = itertools.cycle(range(_FIRST, _FIRST + _SHARE))
 
 
 @pytest.fixture
