@@ -329,29 +329,36 @@ class WbcNode(Node):
             return None
         return self.ik.model.frame_placement(self.ik.q, frame_id)
 
+    def _accept(self, topic: str, topic_task: str, values: np.ndarray, frame_id: str):
+        """(stack task, frame in world) for a reference on `topic`, or None after a clear, throttled reason."""
+        if not np.isfinite(values).all():
+            self.log.warn(f"nan_{topic}", f"{topic} contains NaN or inf; ignored")
+            return None
+        frame = self._frame_to_world(frame_id)
+        if frame is None:
+            self.log.warn(f"frame_{topic}", f"{topic}: unknown frame {frame_id!r} (world or a frame of the URDF); "
+                          "ignored")
+            return None
+        task = self._stack_task(topic_task)
+        return None if task is None else (task, frame)
+
     def _on_reference(self, topic_task: str, msg: PoseStamped):
         if not self.started:
             self.log.warn("not_started", "reference before the IK is seeded; ignored")
             return
+        topic = f"/cartesian/{topic_task}/reference"
         p, o = msg.pose.position, msg.pose.orientation
         values = np.array([p.x, p.y, p.z, o.x, o.y, o.z, o.w])
-        if not np.isfinite(values).all():
-            self.log.warn(f"nan_{topic_task}", f"/cartesian/{topic_task}/reference contains NaN or inf; ignored")
+        accepted = self._accept(topic, topic_task, values, msg.header.frame_id)
+        if accepted is None:
             return
-        frame = self._frame_to_world(msg.header.frame_id)
-        if frame is None:
-            self.log.warn(f"frame_{topic_task}", f"/cartesian/{topic_task}/reference: unknown frame "
-                          f"{msg.header.frame_id!r} (world or a frame of the URDF); ignored")
-            return
-        task = self._stack_task(topic_task)
-        if task is None:
-            return
+        task, frame = accepted
         if task == "com":
             self.filters["com"].set_target(frame.act(values[:3]))
         else:
             if abs(np.linalg.norm(values[3:]) - 1.0) > QUAT_NORM_TOLERANCE:
-                self.log.warn(f"quat_{topic_task}", f"/cartesian/{topic_task}/reference: quaternion norm "
-                              f"{np.linalg.norm(values[3:]):.4f} is not 1; ignored")
+                self.log.warn(f"quat_{topic}", f"{topic}: quaternion norm {np.linalg.norm(values[3:]):.4f} is not 1; "
+                              "ignored")
                 return
             x, y, z, w = values[3:]
             local = pin.SE3(pin.Quaternion(w, x, y, z).toRotationMatrix(), values[:3])
@@ -363,18 +370,10 @@ class WbcNode(Node):
             return
         lin, ang = msg.twist.linear, msg.twist.angular
         v = np.array([lin.x, lin.y, lin.z, ang.x, ang.y, ang.z])
-        if not np.isfinite(v).all():
-            self.log.warn(f"vnan_{topic_task}", f"/cartesian/{topic_task}/velocity_reference contains NaN or "
-                          "inf; ignored")
+        accepted = self._accept(f"/cartesian/{topic_task}/velocity_reference", topic_task, v, msg.header.frame_id)
+        if accepted is None:
             return
-        frame = self._frame_to_world(msg.header.frame_id)
-        if frame is None:
-            self.log.warn(f"vframe_{topic_task}", f"/cartesian/{topic_task}/velocity_reference: unknown frame "
-                          f"{msg.header.frame_id!r}; ignored")
-            return
-        task = self._stack_task(topic_task)
-        if task is None:
-            return
+        task, frame = accepted
         R = frame.rotation
         if task == "com":
             self.filters["com"].set_velocity(R @ v[:3])
