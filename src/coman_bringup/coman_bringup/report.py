@@ -19,23 +19,35 @@ def _tilt(quat_xyzw: np.ndarray) -> np.ndarray:
     return np.arccos(np.clip(zz, -1.0, 1.0))
 
 
-def frame_positions(joint_states: np.ndarray, odom: np.ndarray, frames=("l_sole", "r_sole")) -> dict:
-    """World positions of URDF frames at the odometry stamps (joint states matched by nearest stamp)."""
+def _configurations(joint_states: np.ndarray, odom: np.ndarray):
+    """The pinocchio model, its data and, for each odometry row, (k, q) with the FK of q already computed: the
+    base from /ground_truth/odom, the joints from the /joint_states message of the nearest following stamp."""
     import pinocchio as pin
 
     desc = load_description()
     model = build_pinocchio_model()
     data = model.createData()
     idx_q, _ = model_joint_index(model)
-    fids = {f: model.getFrameId(f) for f in frames}
-    out = {f: np.zeros((len(odom), 3)) for f in frames}
     js_t = joint_states[:, 0]
     q = pin.neutral(model)
-    for k, row in enumerate(odom):
-        j = min(int(np.searchsorted(js_t, row[0])), len(js_t) - 1)
-        q[:7] = row[1:8]
-        q[idx_q] = joint_states[j, 1:1 + desc.n_joints]
-        pin.framesForwardKinematics(model, data, q)
+
+    def rows():
+        for k, row in enumerate(odom):
+            j = min(int(np.searchsorted(js_t, row[0])), len(js_t) - 1)
+            q[:7] = row[1:8]
+            q[idx_q] = joint_states[j, 1:1 + desc.n_joints]
+            pin.framesForwardKinematics(model, data, q)
+            yield k, q
+
+    return model, data, rows()
+
+
+def frame_positions(joint_states: np.ndarray, odom: np.ndarray, frames=("l_sole", "r_sole")) -> dict:
+    """World positions of URDF frames at the odometry stamps (joint states matched by nearest stamp)."""
+    model, data, rows = _configurations(joint_states, odom)
+    fids = {f: model.getFrameId(f) for f in frames}
+    out = {f: np.zeros((len(odom), 3)) for f in frames}
+    for k, _ in rows:
         for f, fid in fids.items():
             out[f][k] = data.oMf[fid].translation
     return out
@@ -145,12 +157,8 @@ def ground_truth_series(joint_states: np.ndarray, odom: np.ndarray, period_s: fl
 
     from coman_bringup.scenario import SOLE_CORNERS
 
-    desc = load_description()
-    model = build_pinocchio_model()
-    data = model.createData()
-    idx_q, _ = model_joint_index(model)
     odom = _decimate(odom, period_s)
-    js_t = joint_states[:, 0]
+    model, data, rows = _configurations(joint_states, odom)
     n = len(odom)
     out = {"t": odom[:, 0].copy(), "com": np.zeros((n, 3)), "tau_g_norm": np.zeros(n)}
     fids = {s: model.getFrameId(s) for s in ("l_sole", "r_sole")}
@@ -159,12 +167,7 @@ def ground_truth_series(joint_states: np.ndarray, odom: np.ndarray, period_s: fl
         out[s] = np.zeros((n, 3))
     for s in ("l", "r"):
         out[f"{s}_corners"] = np.zeros((n, 4, 3))
-    q = pin.neutral(model)
-    for k, row in enumerate(odom):
-        j = min(int(np.searchsorted(js_t, row[0])), len(js_t) - 1)
-        q[:7] = row[1:8]
-        q[idx_q] = joint_states[j, 1:1 + desc.n_joints]
-        pin.framesForwardKinematics(model, data, q)
+    for k, q in rows:
         out["com"][k] = pin.centerOfMass(model, data, q)
         out["tau_g_norm"][k] = np.linalg.norm(pin.computeGeneralizedGravity(model, data, q)[6:])
         for s, fid in fids.items():
