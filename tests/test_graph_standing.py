@@ -72,8 +72,16 @@ def test_killed_arm_goes_on_damping_within_20ms_and_restart_resumes_without_torq
     assert new.any(), "the restarted arm node never commanded"
     first = np.flatnonzero(new)[0]
     t, q, qdot, tau = joint_series(recorder)
+    # bumpless: the first setpoint is the posture measured at that stamp. The recorder (like any subscriber
+    # of a depth-1 topic) may have missed exactly that joint state; then the measured posture lies between the
+    # neighbouring recorded ones and the setpoint must too.
     k = int(np.searchsorted(t, cmd_t[first]))
-    np.testing.assert_allclose(cmd_q[first], q[k, arm], atol=1e-9)  # bumpless: holds the measured posture
+    if t[k] == cmd_t[first]:
+        np.testing.assert_allclose(cmd_q[first], q[k, arm], atol=1e-9)
+    else:
+        low, high = np.minimum(q[k - 1, arm], q[k, arm]), np.maximum(q[k - 1, arm], q[k, arm])
+        assert np.all((cmd_q[first] >= low - 1e-9) & (cmd_q[first] <= high + 1e-9))
+        assert t[k] - t[k - 1] < 0.05  # neighbours close enough for that to mean something
     window = (t >= cmd_t[first] - 0.05) & (t <= cmd_t[first] + 0.5)
     torque_steps = np.abs(np.diff(tau[window][:, arm], axis=0)).max()
     gravity_scale = np.abs(cmd_tau[-1]).max()
