@@ -72,16 +72,14 @@ def test_killed_arm_goes_on_damping_within_20ms_and_restart_resumes_without_torq
     assert new.any(), "the restarted arm node never commanded"
     first = np.flatnonzero(new)[0]
     t, q, qdot, tau = joint_series(recorder)
-    # bumpless: the first setpoint is the posture measured at that stamp. The recorder (like any subscriber
-    # of a depth-1 topic) may have missed exactly that joint state; then the measured posture lies between the
-    # neighbouring recorded ones and the setpoint must too.
-    k = int(np.searchsorted(t, cmd_t[first]))
-    if t[k] == cmd_t[first]:
-        np.testing.assert_allclose(cmd_q[first], q[k, arm], atol=1e-9)
-    else:
-        low, high = np.minimum(q[k - 1, arm], q[k, arm]), np.maximum(q[k - 1, arm], q[k, arm])
-        assert np.all((cmd_q[first] >= low - 1e-9) & (cmd_q[first] <= high + 1e-9))
-        assert t[k] - t[k - 1] < 0.05  # neighbours close enough for that to mean something
+    # bumpless: the restarted node holds the posture it measured in its first joint state, some stamp between the
+    # restart and its first command we recorded (the recorder, like any subscriber of a depth-1 topic, may miss
+    # messages, that first command included): the setpoint lies within the arm's measured range over that span.
+    span = (t >= restart_at - 0.0015) & (t <= cmd_t[first] + 1e-9)
+    assert span.sum() >= 2 and cmd_t[first] - restart_at < 1.0
+    low, high = q[span][:, arm].min(axis=0), q[span][:, arm].max(axis=0)
+    assert np.all((cmd_q[first] >= low - 1e-9) & (cmd_q[first] <= high + 1e-9))
+    assert np.all(np.abs(cmd_q[new] - cmd_q[first]) < 1e-12)  # and keeps holding it (no IK)
     window = (t >= cmd_t[first] - 0.05) & (t <= cmd_t[first] + 0.5)
     torque_steps = np.abs(np.diff(tau[window][:, arm], axis=0)).max()
     gravity_scale = np.abs(cmd_tau[-1]).max()
