@@ -16,12 +16,23 @@ from coman_bringup.processes import Graph
 _WORKER = os.environ.get("PYTEST_XDIST_WORKER", "gw0")
 _WORKER_INDEX = int(_WORKER[2:]) if _WORKER.startswith("gw") and _WORKER[2:].isdigit() else 0
 _WORKERS = max(1, int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1")))
-# Domains 1..100 split between the workers, each test a new one: a domain is reused only after a worker has run
-# 100 / workers graph tests (the suite has fewer), so a process or message a test left behind can never reach
-# a later test. (tests/test_demo.py uses 101.)
-_SHARE = 100 // min(_WORKERS, 4)
-_FIRST = 1 + _SHARE * (_WORKER_INDEX % 4)
+# COMAN_TEST_DOMAINS="first:end" moves the whole range (two suites run side by side on one machine must not share
+# a domain); ROS 2 domain ids go up to 232 with Fast DDS's default ports.
+_RANGE = os.environ.get("COMAN_TEST_DOMAINS", "1:102")
+_RANGE_FIRST, _RANGE_END = (int(x) for x in _RANGE.split(":"))
+# The demo test takes the range's last id; the others are split between the workers, each test a new one: a
+# domain is reused only after a worker has run (range / workers) graph tests (the suite has fewer), so a process
+# or message a test left behind can never reach a later test.
+DEMO_DOMAIN = _RANGE_END - 1
+_SHARE = (DEMO_DOMAIN - _RANGE_FIRST) // min(_WORKERS, 4)
+_FIRST = _RANGE_FIRST + _SHARE * (_WORKER_INDEX % 4)
 _DOMAINS = itertools.cycle(range(_FIRST, _FIRST + _SHARE))
+
+
+@pytest.fixture(scope="session")
+def demo_domain() -> int:
+    """The ROS_DOMAIN_ID of tests/test_demo.py's run, outside every worker's share."""
+    return DEMO_DOMAIN
 
 
 @pytest.fixture

@@ -30,11 +30,6 @@ needs_rosbags = pytest.mark.skipif(not HAVE_ROSBAGS, reason="rosbags (PyPI) is n
 DEMO_TIMEOUT_S = 420.0  # wall; a run takes ~2 min on the 2 shared cores
 
 
-# ROS_DOMAIN_ID of the demo run: outside conftest's 1..100 (the per-test domains of all xdist workers), so no
-# other graph test of this session can share it; this module is its only user.
-DEMO_DOMAIN = 101
-
-
 class DemoRun:
     def __init__(self, out: Path):
         self.out = out
@@ -75,8 +70,9 @@ class DemoRun:
 
 
 @pytest.fixture(scope="module")
-def demo(tmp_path_factory):
-    run = DemoRun(tmp_path_factory.mktemp("demo")).start(DEMO_DOMAIN)
+def demo(tmp_path_factory, demo_domain):
+    # demo_domain (conftest) is outside the per-test domains of all xdist workers: no other graph test shares it.
+    run = DemoRun(tmp_path_factory.mktemp("demo")).start(demo_domain)
     assert run.summary is not None, f"no summary.json (rc {run.returncode}):\n{run.explain()}"
     return run
 
