@@ -62,13 +62,13 @@ class OursRunner:
     label = "ours"
 
     def __init__(self, name: str, backend: str = "daqp", paper: bool = False, mu: float = MU,
-                 cap=CONTACT_CAP, tag: str = ""):
+                 cap=CONTACT_CAP, tag: str = "", hierarchy: str = "cascade"):
         self.name = name
         self.backend = backend
         self.tag = tag
         model = RobotModel()
         if paper:
-            self.ik = WholeBodyIK.from_yaml(model=model, backend=backend)
+            self.ik = WholeBodyIK.from_yaml(model=model, backend=backend, hierarchy=hierarchy)
             self.ik.set_contacts(list(FEET))
             self.ik.set_active("swing_foot", False)
             if cap is not None:
@@ -77,7 +77,8 @@ class OursRunner:
             self.ik.reset()
         else:
             self.ik = WholeBodyIK(build_stack(name, model.nv, cap), model,
-                                  SolverSettings(backend=backend, regularization=mu))
+                                  SolverSettings(backend=backend, regularization=mu,
+                                                                       hierarchy=hierarchy))
         self.failures = 0
         self.retries = 0
 

@@ -83,14 +83,15 @@ def _band(solver):
     return s.hierarchy_tolerance * (s.relaxed_band_factor if relaxed else 1.0)
 
 
-@pytest.mark.parametrize("backend", ["daqp", "proxsuite"])
-def test_lower_levels_never_degrade_higher_levels(backend):
+@pytest.mark.parametrize("backend,hierarchy", [("daqp", "cascade"), ("proxsuite", "cascade"), ("daqp", "daqp")])
+def test_lower_levels_never_degrade_higher_levels(backend, hierarchy):
     rng = np.random.default_rng(10)
     checked = 0
     for trial in range(25):
         model = RobotModel()
-        stack = _random_stack(rng, model)
-        solver = HierarchicalSolver(stack, model, SolverSettings(backend=backend))
+        # (the daqp hierarchy needs the same bounds at every level: alpha 1, else the cascade solves)
+        stack = _random_stack(rng, model, alpha=1.0 if hierarchy == "daqp" else None)
+        solver = HierarchicalSolver(stack, model, SolverSettings(backend=backend, hierarchy=hierarchy))
         for _ in range(3):
             state = model.update(near_home(model, rng, 0.3))
             solver.solve(state, DT)
@@ -125,15 +126,15 @@ def test_adding_a_level_keeps_the_residuals_of_a_truncated_stack():
                 assert b.final_residual <= a.final_residual + slack, (trial, k, a, b)
 
 
-@pytest.mark.parametrize("backend", ["daqp", "proxsuite"])
-def test_bounds_hold_even_for_targets_far_out_of_reach(backend):
+@pytest.mark.parametrize("backend,hierarchy", [("daqp", "cascade"), ("proxsuite", "cascade"), ("daqp", "daqp")])
+def test_bounds_hold_even_for_targets_far_out_of_reach(backend, hierarchy):
     """The trap where an unconstrained IK commands 134 rad/s against a 5 rad/s limit: never here."""
     rng = np.random.default_rng(12)
     worst = 0.0
     for trial in range(20):
         model = RobotModel()
-        stack = _random_stack(rng, model, far=True)
-        solver = HierarchicalSolver(stack, model, SolverSettings(backend=backend))
+        stack = _random_stack(rng, model, far=True, alpha=1.0 if hierarchy == "daqp" else None)
+        solver = HierarchicalSolver(stack, model, SolverSettings(backend=backend, hierarchy=hierarchy))
         q = near_home(model, rng, 0.3)
         if trial % 4 == 0:  # some joints exactly at or slightly beyond a limit (a measured seed)
             j = rng.choice(model.n_joints, 5, replace=False)
@@ -154,6 +155,42 @@ def test_bounds_hold_even_for_targets_far_out_of_reach(backend):
             assert np.all(qn[7:] <= np.maximum(q[7:], model.upper) + 1e-12)
             q = qn
     assert worst <= 1e-9
+
+
+def test_daqp_hierarchy_matches_the_cascade_level_by_level():
+    """DAQP's one-call hierarchy and the cascade of QPs reach the same residual at every level (random stacks
+    without velocity allocation), and the one call solved them (no fallback)."""
+    rng = np.random.default_rng(14)
+    compared = 0
+    for trial in range(20):
+        model = RobotModel()
+        stack = _random_stack(rng, model, alpha=1.0)
+        one = HierarchicalSolver(stack, model, SolverSettings(hierarchy="daqp"))
+        cascade = HierarchicalSolver(stack, model, SolverSettings(hierarchy="cascade"))
+        for _ in range(2):
+            q = near_home(model, rng, 0.3)
+            one.solve(model.update(q), DT)
+            cascade.solve(model.update(q), DT)
+            assert one.status.ok and cascade.status.ok, (one.status.message, cascade.status.message)
+            assert all(lv.status.startswith("hierarchy:") for lv in one.status.levels), one.status.message
+            for a, b in zip(one.status.levels, cascade.status.levels):
+                tol = _band(cascade) * np.sqrt(max(a.rows, 1)) * len(stack.levels) + 1e-6 * b.final_residual
+                assert abs(a.final_residual - b.final_residual) <= tol, (trial, a, b)
+                compared += 1
+                if abs(a.final_residual - b.final_residual) > 1e-8 * (1.0 + b.final_residual):
+                    # the cascade's band let this level give up a little for the levels below (or the
+                    # lexicographic solve met it more exactly): the levels below may differ legitimately
+                    break
+    assert compared > 20
+
+
+def test_daqp_hierarchy_leaves_velocity_allocation_to_the_cascade(model):
+    m = RobotModel(model.model)
+    fwd, up = Cartesian("fwd", "r_wrist", gain=1.0), Cartesian("up", "r_wrist", gain=1.0)
+    solver = HierarchicalSolver(_two_levels(m, fwd["x"], up["z"], alpha=0.5), m, SolverSettings(hierarchy="daqp"))
+    solver.solve(m.update(m.home_configuration()), DT)
+    assert solver.status.ok and "velocity allocation" in solver.status.message
+    assert not any(lv.status.startswith("hierarchy:") for lv in solver.status.levels)
 
 
 def _two_levels(model, first, second, alpha, contacts=("l_sole", "r_sole")):
@@ -192,8 +229,8 @@ def test_velocity_allocation_leaves_the_lower_level_its_share(model):
     assert achieved[0.5][0] < achieved[1.0][0]  # the price: level 1 is slower
 
 
-@pytest.mark.parametrize("backend", ["daqp", "proxsuite"])
-def test_rank_deficient_and_conflicting_levels_do_not_fail(model, backend):
+@pytest.mark.parametrize("backend,hierarchy", [("daqp", "cascade"), ("proxsuite", "cascade"), ("daqp", "daqp")])
+def test_rank_deficient_and_conflicting_levels_do_not_fail(model, backend, hierarchy):
     m = RobotModel(model.model)
     a = Cartesian("a", "r_wrist", gain=1.0)
     a_again = Cartesian("a_again", "r_wrist", gain=1.0)      # the same rows in the next level
@@ -212,7 +249,7 @@ def test_rank_deficient_and_conflicting_levels_do_not_fail(model, backend):
     conflict.set_reference(T.translation - [0.3, 0, 0])
     foot.set_reference(foot.pose(state).translation + [0, 0, 0.1])  # conflicts with the contact
     com.set_reference(state.com + [0.2, 0, 0])
-    solver = HierarchicalSolver(stack, m, SolverSettings(backend=backend))
+    solver = HierarchicalSolver(stack, m, SolverSettings(backend=backend, hierarchy=hierarchy))
     for _ in range(50):
         qdot = solver.solve(m.update(q), DT)
         assert solver.status.ok, solver.status.message
@@ -241,7 +278,7 @@ def test_failure_of_a_lower_level_can_keep_the_higher_solution(model):
     m = RobotModel(model.model)
     w = Cartesian("w", "r_wrist")
     stack = (w / Postural() << Contact(["l_sole", "r_sole"]) << JointLimits() << VelocityLimits()).bind(m)
-    solver = HierarchicalSolver(stack, m, SolverSettings(on_failure="keep", fallback=None))
+    solver = HierarchicalSolver(stack, m, SolverSettings(on_failure="keep", fallback=None, hierarchy="cascade"))
     q = m.home_configuration()
     state = m.update(q)
     w.set_reference(w.pose(state).translation + [0.05, 0, 0])

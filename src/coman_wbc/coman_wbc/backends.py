@@ -73,7 +73,7 @@ class DaqpBackend(Backend):
     def _result(self, x, flag, info):
         # only 1 (optimal) and 2 (soft optimal) are solutions; 0.11 also returns undocumented positive flags
         # with violated constraints on degenerate problems
-        ok = flag in (1, 2) and np.all(np.isfinite(x))
+        ok = flag in (1, 2) and np.isfinite(x).all()
         return QPResult(x, bool(ok), int(info["iterations"]), self.EXIT.get(flag, f"exitflag {flag}"))
 
     def solve(self, H, g, G, lo, hi):
@@ -142,7 +142,7 @@ class ProxsuiteBackend(Backend):
     def _result(self, qp):
         px = self._px
         info = qp.results.info
-        ok = info.status == px.QPSolverOutput.PROXQP_SOLVED and np.all(np.isfinite(qp.results.x))
+        ok = info.status == px.QPSolverOutput.PROXQP_SOLVED and np.isfinite(qp.results.x).all()
         x = qp.results.x.copy() if ok else np.zeros(self.n)
         return QPResult(x, bool(ok), int(info.iter), str(info.status).rsplit(".", 1)[-1])
 
@@ -199,8 +199,62 @@ class QpsolversBackend(Backend):
             # (the one-shot proxsuite.proxqp.dense.solve behind it takes no infeasibility threshold)
             kwargs = {"eps_abs": self.settings.eps_abs, "eps_rel": 0.0}
         sol = qps.solve_problem(prob, solver=self.solver, **kwargs)
-        ok = bool(sol.found) and sol.x is not None and np.all(np.isfinite(sol.x))
+        ok = bool(sol.found) and sol.x is not None and np.isfinite(sol.x).all()
         return QPResult(sol.x if ok else np.zeros(n), ok, 0, "optimal" if ok else "failed")
+
+
+class DaqpHierarchy:
+    """A whole stack in one call of DAQP's hierarchical solver (daqp_hiqp), the "daqp" hierarchy of the solver.
+
+    Layout: simple bounds lo[:n] <= x <= hi[:n]; rows A = [E; C; Abar_1; ...; Abar_N] with lo = hi = e on the
+    contacts, cl <= C x <= cu, lo = hi = bbar_i on level i's (weighted) task rows; break points after the
+    constraints and after every level. DAQP makes each level's rows soft, minimises their slack given the levels
+    above, then fixes it (a lexicographic least-squares stack, the cascade's with a zero-width band). Two
+    settings keep the cascade's meaning: every soft row gets the same explicit weight (`soft_weights`; DAQP's
+    default normalises each row first, which would re-weight a level's tasks by the norms of their Jacobian
+    rows), so a level minimises sum_k w_k ||A_k x - b_k||^2 as in the cascade; and H = (mu / rho) I with
+    rho = DAQP's soft weight, which is the cascade's regularisation mu ||x||^2 per unit task cost (it also picks
+    the minimum-norm x among the optima of the last level). The model is set up once per structure and updated
+    every tick, from a cold working set. Exit flags 1, 2 (soft optimal: a level is not met
+    exactly, the normal case) and 3 (no degrees of freedom left for the lower levels) are solutions."""
+
+    RHO = 1e-6  # DAQP's soft-constraint weight (its rho_soft default), set explicitly on every soft row
+    OK = (1, 2, 3)
+
+    def __init__(self, n: int, n_eq: int, n_rows: int, break_points, settings):
+        import daqp
+        self._daqp = daqp
+        self.n, self.m = n, n + n_rows
+        self.sense = np.zeros(self.m, dtype=np.int32)
+        self.sense[n:n + n_eq] = 5  # the contacts are equalities
+        self.break_points = np.asarray(break_points, dtype=np.int32)
+        self.H = np.eye(n) * (settings.regularization / self.RHO)
+        self.f = np.zeros(n)
+        self.rho = np.full(self.m, self.RHO)
+        self._opts = {"iter_limit": settings.max_iter, "primal_tol": settings.primal_tolerance}
+        self.model = None
+
+    def reset(self) -> None:
+        self.model = None
+
+    def solve(self, A, lo, hi) -> QPResult:
+        if self.model is None:
+            self.model = self._daqp.Model()
+            flag, _ = self.model.setup(self.H, self.f, A, hi, lo, self.sense, break_points=self.break_points)
+            if flag < 0:
+                self.model = None
+                return QPResult(np.zeros(self.n), False, 0, f"setup:{DaqpBackend.EXIT.get(flag, flag)}")
+            self.model.settings = self._opts
+            self.model.soft_weights(rho_l=self.rho, rho_u=self.rho)
+        else:  # the sense resets the working set: DAQP's warm start measured no faster on a hierarchy, and
+            # a cold start gives every tick the answer of a fresh solve
+            self.model.update(A=A, bupper=hi, blower=lo, sense=self.sense)
+        x, _, flag, info = self.model.solve()
+        ok = flag in self.OK and np.isfinite(x).all()
+        if not ok:
+            self.model = None
+        status = {3: "no_freedom_left"}.get(flag) or DaqpBackend.EXIT.get(flag, f"exitflag {flag}")
+        return QPResult(x, bool(ok), int(info["iterations"]), status)
 
 
 def make_backend(name: str, n: int, n_eq: int, n_in: int, settings) -> Backend:

@@ -34,12 +34,14 @@ re-created only when that structure changes.
 """
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from .backends import make_backend
+from . import structure
+from .backends import DaqpHierarchy, make_backend
 from .constraints.base import BoundConstraint, EqualityConstraint, InequalityConstraint
 from .stack import Stack
 from .tasks.base import Task
@@ -58,6 +60,8 @@ class SolverSettings:
     eps_primal_inf: float = 1e-12       # proxsuite primal infeasibility threshold (default 1e-4 is spurious)
     check_tolerance: float = 1e-6       # accepted violation of bounds, contacts, bands (rad/s, m/s)
     relaxed_band_factor: float = 100.0  # last retry of a failed level: band widened this many times
+    hierarchy: str = "daqp"             # "cascade": one QP per level (any back-end) | "daqp": the whole stack in
+                                        # one DAQP hierarchical call (the cascade when levels' bounds differ)
     fallback: str | None = "daqp"       # back-end of the last retry of a failed level (None: no fallback)
     on_failure: str = "keep"            # "keep": a failed lower level keeps the solution of the levels above
                                         # and the cascade goes on | "zero": the cycle returns qdot = 0
@@ -83,8 +87,9 @@ class CycleStatus:
     message: str = ""
     levels: list = field(default_factory=list)
     t_model: float = 0.0
-    t_assembly: float = 0.0
-    t_qp: float = 0.0
+    t_assembly: float = 0.0     # rows, bounds and the QPs' data (the cascade's H, g per level included)
+    t_qp: float = 0.0           # the QP solves alone
+    t_assembly_qp: float = 0.0  # (the cascade's part of t_assembly, measured inside the level loop)
     t_total: float = 0.0
     zeroed: bool = False
 
@@ -102,14 +107,14 @@ class _Frames:
 
 
 def _norm(v) -> float:
-    return float(np.sqrt(np.dot(v, v)))
+    return math.sqrt(v @ v)
 
 
 class _Level:
     """Preallocated data of one level for one structure, in the back-ends' layout:
     G = [E; C_generic; C_band] (rows), lo = [lb; e; cl], hi = [ub; e; cu]; lb, ub, E, C, ... are views."""
 
-    def __init__(self, index, entries, nv, n_eq, n_gen, n_band, settings):
+    def __init__(self, index, entries, nv, n_eq, n_gen, n_band, settings, Abar, bbar):
         self.index = index
         self.entries = entries  # [(task, entry)] entry = [task, weight] of the Stack (weight read each tick)
         self.names = tuple(t.name for t, _ in entries)
@@ -119,9 +124,10 @@ class _Level:
             self.slices.append(slice(r, r + t.dim))
             r += t.dim
         self.m = r
-        self.Abar = np.zeros((r, nv))
-        self.bbar = np.zeros(r)
+        self.Abar, self.bbar = Abar, bbar  # views into the solver's stacked rows (the "daqp" hierarchy's layout)
+        self.full_rank_entries = [entry for t, entry in entries if t.full_rank]
         self.H = np.zeros((nv, nv))
+        self.H_diag = np.einsum("ii->i", self.H)  # a view: the regularisation is added in place
         self.g = np.zeros(nv)
         self.n_eq = n_eq
         self.n_in = n_gen + n_band
@@ -137,7 +143,7 @@ class _Level:
         self.x = np.zeros(nv)
         self.c = np.zeros(r)  # Abar x*
         self.res = np.zeros(r)
-        self.backend = make_backend(settings.backend, nv, n_eq, self.n_in, settings) if r else None
+        self.backend = None  # created at the first cascade solve (never, if the "daqp" hierarchy solves the stack)
         self.fallback = None
         # H = Abar^T Abar, but from A^T A directly for the tasks that know it (the M-weighted posture: M; the
         # minimum effort: I), when that saves rows: gram_rows are then the slices of the other tasks
@@ -164,6 +170,8 @@ class HierarchicalSolver:
         self.settings = settings or SolverSettings()
         if self.settings.on_failure not in ("zero", "keep"):
             raise ValueError("on_failure is 'zero' or 'keep'")
+        if self.settings.hierarchy not in ("cascade", "daqp"):
+            raise ValueError("hierarchy is 'cascade' or 'daqp'")
         self.nv = model.nv
         cs = self.stack.constraints
         self.bounds_static = [c for c in cs if isinstance(c, BoundConstraint) and not c.level_dependent]
@@ -179,6 +187,7 @@ class HierarchicalSolver:
                 elif len(contacts) > 1:
                     t.anchors = _Frames(contacts)
         self._signature = None
+        self._revision = -1
         self._lb0 = np.zeros(self.nv)
         self._ub0 = np.zeros(self.nv)
         self.qdot = np.zeros(self.nv)
@@ -193,20 +202,36 @@ class HierarchicalSolver:
 
     def _build(self, sig):
         nv, s = self.nv, self.settings
-        self.n_eq = sum(sig[1])
-        self.n_gen = sum(sig[2])
-        self.E = np.zeros((self.n_eq, nv))
-        self.e = np.zeros(self.n_eq)
-        self.Cg = np.zeros((self.n_gen, nv))
-        self.lg = np.zeros(self.n_gen)
-        self.ug = np.zeros(self.n_gen)
+        n_eq = self.n_eq = sum(sig[1])
+        n_gen = self.n_gen = sum(sig[2])
+        entries = [[(t, e) for t, e in zip(lv.tasks, lv.entries) if t.active] for lv in self.stack.levels]
+        sizes = [sum(t.dim for t, _ in es) for es in entries]
+        # every row of the stack in one array, the "daqp" hierarchy's layout: rows [E; C_generic; Abar_1; ...],
+        # lo = [lb; e; cl; bbar_1; ...], hi = [ub; e; cu; bbar_1; ...]; E, C, e, cl, cu and each level's Abar,
+        # bbar are views of it, filled in place by the constraints and the assembly
+        rows = n_eq + n_gen + sum(sizes)
+        self.A_all = np.zeros((rows, nv))
+        self.lo_all = np.zeros(nv + rows)
+        self.hi_all = np.zeros(nv + rows)
+        self.E, self.Cg = self.A_all[:n_eq], self.A_all[n_eq:n_eq + n_gen]
+        self.e = self.lo_all[nv:nv + n_eq]
+        self.lg, self.ug = self.lo_all[nv + n_eq:nv + n_eq + n_gen], self.hi_all[nv + n_eq:nv + n_eq + n_gen]
+        self._tasks_lo = self.lo_all[nv + n_eq + n_gen:]
+        self._tasks_hi = self.hi_all[nv + n_eq + n_gen:]
+        self._check = np.zeros(nv)
+        self._check_rows = np.zeros(n_eq + n_gen)
         self.levels = []
-        n_band = 0
-        for i, lv in enumerate(self.stack.levels):
-            entries = [(t, e) for t, e in zip(lv.tasks, lv.entries) if t.active]
-            level = _Level(i, entries, nv, self.n_eq, self.n_gen, n_band, s)
+        n_band, r = 0, n_eq + n_gen
+        break_points = [nv + r]
+        for i, (es, m) in enumerate(zip(entries, sizes)):
+            level = _Level(i, es, nv, n_eq, n_gen, n_band, s, self.A_all[r:r + m], self.lo_all[nv + r:nv + r + m])
             self.levels.append(level)
-            n_band += level.m
+            n_band += m
+            r += m
+            if m:
+                break_points.append(nv + r)
+        self.daqp_hierarchy = (DaqpHierarchy(nv, n_eq, rows, break_points, s)
+                               if s.hierarchy == "daqp" and rows > n_eq + n_gen else None)
         self._signature = sig
         self._bounds_checked = False
         self.rebuilds += 1
@@ -216,6 +241,8 @@ class HierarchicalSolver:
         for lv in self.levels:
             if lv.backend is not None:
                 lv.backend.reset()
+        if getattr(self, "daqp_hierarchy", None) is not None:
+            self.daqp_hierarchy.reset()
 
     # ------------------------------------------------------------------ one level, with its retries
     def _accept(self, lv, res) -> bool:
@@ -265,18 +292,60 @@ class HierarchicalSolver:
     def solve(self, state, dt: float) -> np.ndarray:
         """qdot (pinocchio v order) for the tick's state; the status of the cycle is in `self.status`."""
         t0 = time.perf_counter()
-        sig = self._current_signature()
-        if sig != self._signature:
-            self._build(sig)
-        nv, s = self.nv, self.settings
-        levels, n_levels = self.levels, len(self.levels)
-        n_eq, n_gen = self.n_eq, self.n_gen
+        if self._revision != structure.revision:  # something changed somewhere: compare the structure
+            self._revision = structure.revision
+            sig = self._current_signature()
+            if sig != self._signature:
+                self._build(sig)
+        levels = self.levels
         status = CycleStatus()
-        # tasks
+        self._assemble_rows(state, dt)
+        t1 = time.perf_counter()
+        status.t_assembly = t1 - t0
+        x = np.zeros(self.nv)  # solution so far (qdot = 0 before any level)
+        statuses = None
+        self._verified = False
+        if self.daqp_hierarchy is not None:
+            statuses = self._solve_daqp_hierarchy(x, status)
+        if statuses is None:
+            statuses = self._solve_cascade(state, x, status)
+        t2 = time.perf_counter()
+        status.t_qp = t2 - t1 - status.t_assembly_qp
+        status.t_assembly += status.t_assembly_qp
+        # the result: checked against the last level's bounds, the contacts and the generic rows
+        # (unless the last level's own solve was verified at this x already)
+        if levels and not status.zeroed and not self._verified:
+            last = levels[-1]
+            viol = self._violation(x, last.lb, last.ub)
+            if not math.isfinite(viol) or viol > self.settings.check_tolerance:
+                status.ok = False
+                status.zeroed = True
+                status.message = f"solution violates bounds/contacts by {viol:.3g}; qdot = 0"
+                x[:] = 0.0
+            else:
+                np.clip(x, last.lb, last.ub, out=x)
+        elif levels and not status.zeroed:
+            np.clip(x, levels[-1].lb, levels[-1].ub, out=x)
+        for lv, st in zip(levels, statuses):
+            if lv.m:
+                np.dot(lv.Abar, x, out=lv.res)
+                lv.res -= lv.bbar
+                st.final_residual = _norm(lv.res)
+                if st.status in ("determined", "skipped", "not_solved") or self.daqp_hierarchy is not None:
+                    st.residual = st.final_residual
+        status.levels = statuses
+        status.t_total = time.perf_counter() - t0
+        np.copyto(self.qdot, x)
+        self.status = status
+        return self.qdot
+
+    def _assemble_rows(self, state, dt) -> None:
+        """Every level's weighted rows and bounds, the contacts and the generic rows (what both hierarchies
+        need); the cascade's per-level H, g come later, for the levels it solves."""
+        levels, n_levels = self.levels, len(self.levels)
         for lv in levels:
             for t, _ in lv.entries:
                 t.update(state, dt)
-        # shared rows: contacts, generic constraints
         r = 0
         for c in self.equalities:
             c.update(state, dt, self.E[r:r + c.rows], self.e[r:r + c.rows])
@@ -285,62 +354,122 @@ class HierarchicalSolver:
         for c in self.inequalities:
             c.update(state, dt, self.Cg[r:r + c.rows], self.lg[r:r + c.rows], self.ug[r:r + c.rows])
             r += c.rows
-        # level-independent bounds
         lb0, ub0 = self._lb0, self._ub0
         lb0.fill(-np.inf)
         ub0.fill(np.inf)
         for c in self.bounds_static:
             c.apply(state, dt, 0, n_levels, lb0, ub0)
-        mu = s.regularization
-        diag = slice(None, None, nv + 1)
         for lv in levels:
             np.copyto(lv.lb, lb0)
             np.copyto(lv.ub, ub0)
             for c in self.bounds_level:
                 c.apply(state, dt, lv.index, n_levels, lv.lb, lv.ub)
-            if lv.m == 0:
-                continue
             for (t, entry), sl in zip(lv.entries, lv.slices):
-                sw = np.sqrt(entry[1])
-                np.multiply(t.A, sw, out=lv.Abar[sl])
-                np.multiply(t.b, sw, out=lv.bbar[sl])
-            if lv.gram_rows is None:
-                np.dot(lv.Abar.T, lv.Abar, out=lv.H)
-            else:  # tasks whose A^T A is known (M, I) add it directly; the others through their rows
-                lv.H.fill(0.0)
-                for t, entry in lv.entries:
-                    G = t.gram(state)
-                    if G is not None:
-                        lv.H += entry[1] * G
-                for sl in lv.gram_rows:
-                    lv.H += lv.Abar[sl].T @ lv.Abar[sl]
-            lv.H.flat[diag] += mu
-            np.dot(lv.Abar.T, lv.bbar, out=lv.g)
-            np.negative(lv.g, out=lv.g)
-            if n_eq:
-                lv.G[:n_eq] = self.E
-                lv.lo[nv:nv + n_eq] = self.e
-                lv.hi[nv:nv + n_eq] = self.e
-            if n_gen:
-                lv.G[n_eq:n_eq + n_gen] = self.Cg
-                lv.lo[nv + n_eq:nv + n_eq + n_gen] = self.lg
-                lv.hi[nv + n_eq:nv + n_eq + n_gen] = self.ug
+                w = entry[1]
+                if w == 1.0:
+                    np.copyto(lv.Abar[sl], t.A)
+                    np.copyto(lv.bbar[sl], t.b)
+                else:
+                    sw = math.sqrt(w)
+                    np.multiply(t.A, sw, out=lv.Abar[sl])
+                    np.multiply(t.b, sw, out=lv.bbar[sl])
         if levels and not self._bounds_checked:
             bad = np.flatnonzero(~(np.isfinite(levels[-1].lb) & np.isfinite(levels[-1].ub)))
             if len(bad):
                 raise ValueError(f"variables {bad.tolist()} of qdot are unbounded: add JointLimits and "
                                  "VelocityLimits (which also bounds the floating base) to the stack")
             self._bounds_checked = True
-        t1 = time.perf_counter()
-        status.t_assembly = t1 - t0
-        # the cascade
-        x = np.zeros(nv)  # solution so far (qdot = 0 before any level)
+
+    def _violation(self, x, lb, ub) -> float:
+        """Largest violation at x of the bounds [lb, ub], the contacts and the generic rows (nan if x is not
+        finite)."""
+        t = self._check
+        np.subtract(lb, x, out=t)
+        viol = t.max()
+        np.subtract(x, ub, out=t)
+        viol = max(viol, t.max(), 0.0)
+        n_eq, n_gen = self.n_eq, self.n_gen
+        if n_eq + n_gen:
+            y = self._check_rows
+            np.dot(self.A_all[:n_eq + n_gen], x, out=y)
+            if n_eq:
+                y[:n_eq] -= self.e
+                viol = max(viol, -y[:n_eq].min(), y[:n_eq].max())
+            if n_gen:
+                viol = max(viol, (self.lg - y[n_eq:]).max(), (y[n_eq:] - self.ug).max())
+        return viol if np.isfinite(x).all() else math.nan
+
+    # ------------------------------------------------------------------ the "daqp" hierarchy: one call
+    def _solve_daqp_hierarchy(self, x, status):
+        """The whole stack in one DAQP call when every level has the same bounds (no velocity allocation);
+        None when the cascade must solve this cycle (allocation, or DAQP's answer failed its check)."""
+        levels = self.levels
+        first = levels[0]
+        if not all(c.same_for_all_levels(len(levels)) for c in self.bounds_level):
+            status.message = "daqp hierarchy: the levels have different bounds (velocity allocation); cascade"
+            return None
+        nv, n_eq = self.nv, self.n_eq
+        lo, hi = self.lo_all, self.hi_all
+        np.copyto(lo[:nv], first.lb)
+        np.copyto(hi[:nv], first.ub)
+        hi[nv:nv + n_eq] = self.e
+        np.copyto(self._tasks_hi, self._tasks_lo)
+        ts = time.perf_counter()
+        res = self.daqp_hierarchy.solve(self.A_all, lo, hi)
+        elapsed = time.perf_counter() - ts
+        viol = self._violation(res.x, first.lb, first.ub) if res.ok else math.nan
+        if not (res.ok and viol <= self.settings.check_tolerance):
+            self.daqp_hierarchy.reset()
+            status.message = f"daqp hierarchy: {res.status}, violation {viol:.3g}; solved by the cascade"
+            return None
+        np.clip(res.x, first.lb, first.ub, out=x)  # (within check_tolerance of them: DAQP's primal tolerance)
+        self._verified = True  # against the bounds of every level, the contacts and the generic rows
+        statuses = []
+        label = f"hierarchy:{res.status}"
+        for lv in levels:
+            st = LevelStatus(lv.index, lv.names, lv.m, status=label)
+            if lv.index == 0:
+                st.iterations, st.time = res.iterations, elapsed
+            statuses.append(st)
+            np.copyto(lv.x, x)
+        return statuses
+
+    # ------------------------------------------------------------------ the cascade: one QP per level
+    def _assemble_level_qp(self, lv, state) -> None:
+        """H, g of a level and its copy of the contacts and generic rows (the back-ends' one-level layout)."""
+        nv, n_eq, n_gen = self.nv, self.n_eq, self.n_gen
+        if lv.gram_rows is None:
+            np.dot(lv.Abar.T, lv.Abar, out=lv.H)
+        else:  # tasks whose A^T A is known (M, I) add it directly; the others through their rows
+            lv.H.fill(0.0)
+            for t, entry in lv.entries:
+                G = t.gram(state)
+                if G is not None:
+                    lv.H += entry[1] * G
+            for sl in lv.gram_rows:
+                lv.H += lv.Abar[sl].T @ lv.Abar[sl]
+        lv.H_diag += self.settings.regularization
+        np.dot(lv.Abar.T, lv.bbar, out=lv.g)
+        np.negative(lv.g, out=lv.g)
+        if n_eq:
+            lv.G[:n_eq] = self.E
+            lv.lo[nv:nv + n_eq] = self.e
+            lv.hi[nv:nv + n_eq] = self.e
+        if n_gen:
+            lv.G[n_eq:n_eq + n_gen] = self.Cg
+            lv.lo[nv + n_eq:nv + n_eq + n_gen] = self.lg
+            lv.hi[nv + n_eq:nv + n_eq + n_gen] = self.ug
+        if lv.backend is None:
+            lv.backend = make_backend(self.settings.backend, nv, n_eq, lv.n_in, self.settings)
+
+    def _solve_cascade(self, state, x, status):
+        s = self.settings
         tol = s.hierarchy_tolerance
         solved = []      # levels whose optimality the levels below keep
         failed = None
         aborted = determined = False
         statuses = []
-        for lv in levels:
+        for lv in self.levels:
             st = LevelStatus(lv.index, lv.names, lv.m)
             statuses.append(st)
             if lv.m == 0 or determined or aborted:
@@ -349,6 +478,8 @@ class HierarchicalSolver:
                 if not aborted:
                     np.copyto(lv.x, x)
                 continue
+            ta = time.perf_counter()
+            self._assemble_level_qp(lv, state)
             # optimality bands of the levels above
             r, rb = lv.band.start, lv.band_b.start
             for up in solved:
@@ -358,6 +489,7 @@ class HierarchicalSolver:
                 r += up.m
                 rb += up.m
             ts = time.perf_counter()
+            status.t_assembly_qp += ts - ta
             res = self._solve_level(lv, x, st)
             st.time = time.perf_counter() - ts
             st.iterations, st.status, st.ok = res.iterations, res.status, res.ok
@@ -370,16 +502,16 @@ class HierarchicalSolver:
                 failed, aborted = lv, True
                 continue
             np.copyto(lv.x, x)
+            # x is verified against this level's bounds; the final check is needed only if a level below
+            # changes nothing (determined, failed and kept) and has other bounds
+            self._verified = lv is self.levels[-1] and res.ok
             np.dot(lv.Abar, x, out=lv.c)
             np.subtract(lv.c, lv.bbar, out=lv.res)
             st.residual = _norm(lv.res)
             solved.append(lv)
             # a level with a full-rank task (posture, minimum effort) of positive weight fixes qdot: the
             # levels below could only move inside the optimality band, so they are not solved
-            determined = any(t.full_rank and entry[1] > 0.0 for t, entry in lv.entries)
-        t2 = time.perf_counter()
-        status.t_qp = t2 - t1
-        # the result
+            determined = any(entry[1] > 0.0 for entry in lv.full_rank_entries)
         if failed is not None:
             status.ok = False
             what = f"level {failed.index + 1} ({'+'.join(failed.names)}) failed: {statuses[failed.index].status}"
@@ -389,27 +521,4 @@ class HierarchicalSolver:
                 status.message = what + "; qdot = 0"
             else:
                 status.message = what + "; it kept the solution of the levels above"
-        if levels and not status.zeroed:
-            last = levels[-1]
-            viol = max(float(np.max(last.lb - x)), float(np.max(x - last.ub)), 0.0)
-            if n_eq:
-                viol = max(viol, float(np.max(np.abs(self.E @ x - self.e))))
-            if not np.all(np.isfinite(x)) or viol > s.check_tolerance:
-                status.ok = False
-                status.zeroed = True
-                status.message = f"solution violates bounds/contacts by {viol:.3g}; qdot = 0"
-                x[:] = 0.0
-            else:
-                np.clip(x, last.lb, last.ub, out=x)
-        for lv, st in zip(levels, statuses):
-            if lv.m:
-                np.dot(lv.Abar, x, out=lv.res)
-                lv.res -= lv.bbar
-                st.final_residual = _norm(lv.res)
-                if st.status in ("determined", "skipped", "not_solved"):
-                    st.residual = st.final_residual
-        status.levels = statuses
-        status.t_total = time.perf_counter() - t0
-        np.copyto(self.qdot, x)
-        self.status = status
-        return self.qdot
+        return statuses

@@ -49,6 +49,10 @@ class BoundConstraint(Constraint):
         """Intersect [lb, ub] (size nv, in place) with this constraint's bounds for `level` (0-based)."""
         raise NotImplementedError
 
+    def same_for_all_levels(self, n_levels: int) -> bool:
+        """Whether every level of a stack of n_levels gets the same bounds from this constraint."""
+        return not self.level_dependent
+
 
 class EqualityConstraint(Constraint):
     kind = "equality"

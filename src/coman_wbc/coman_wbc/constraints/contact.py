@@ -18,6 +18,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from .. import structure
 from .base import EqualityConstraint, InequalityConstraint
 
 
@@ -31,7 +32,8 @@ class Contact(EqualityConstraint):
         self.gain = float(gain)
         self.max_linear_step = float(max_linear_step)    # m per tick, cap of the drift correction
         self.max_angular_step = float(max_angular_step)  # rad per tick
-        self._placements: dict[str, pin.SE3] = {}
+        self._placements: dict[str, tuple] = {}  # frame -> (p_c, R_c^T) of the contact
+        self._R_err = np.zeros((3, 3))
 
     def _bind(self, model):
         self._ids = model.require(frames=self.frames)
@@ -39,7 +41,10 @@ class Contact(EqualityConstraint):
     def set_frames(self, frames) -> None:
         """Set the frames in contact (their current placements become the contact placements at the next
         update)."""
-        self.frames = tuple(frames)
+        frames = tuple(frames)
+        if len(frames) != len(self.frames):
+            structure.changed()
+        self.frames = frames
         self._placements = {k: v for k, v in self._placements.items() if k in self.frames}
         if self.model is not None:
             self._ids = self.model.require(frames=self.frames)
@@ -52,22 +57,30 @@ class Contact(EqualityConstraint):
         return 6 * len(self.frames)
 
     def update(self, state, dt, E, e):
+        k_dt = -self.gain / dt
+        cap_lin, cap_ang = self.max_linear_step / dt, self.max_angular_step / dt
+        R_err = self._R_err
         for k, (name, fid) in enumerate(zip(self.frames, self._ids)):
             E[6 * k:6 * k + 6] = state.jacobian(fid)
-            oMf = state.placement(fid)
-            ref = self._placements.get(name)
-            if ref is None:
-                ref = self._placements[name] = oMf.copy()
-            if self.gain > 0.0:
-                k_dt = -self.gain / dt
-                lin = k_dt * (oMf.translation - ref.translation)
-                ang = k_dt * pin.log3(oMf.rotation @ ref.rotation.T)
-                n_lin, n_ang = np.sqrt(lin @ lin), np.sqrt(ang @ ang)
-                cap_lin, cap_ang = self.max_linear_step / dt, self.max_angular_step / dt
-                e[6 * k:6 * k + 3] = lin if n_lin <= cap_lin else lin * (cap_lin / n_lin)
-                e[6 * k + 3:6 * k + 6] = ang if n_ang <= cap_ang else ang * (cap_ang / n_ang)
-            else:
+            lin, ang = e[6 * k:6 * k + 3], e[6 * k + 3:6 * k + 6]
+            if self.gain <= 0.0:
                 e[6 * k:6 * k + 6] = 0.0
+                continue
+            oMf = state.placement(fid)
+            p, R = oMf.translation, oMf.rotation  # views into pinocchio's data: read only
+            ref = self._placements.get(name)
+            if ref is None:  # anchored where the foot is now, as arrays (p_c, R_c^T)
+                ref = self._placements[name] = (p.copy(), R.T.copy())
+            np.subtract(p, ref[0], out=lin)
+            lin *= k_dt
+            np.dot(R, ref[1], out=R_err)
+            ang[:] = pin.log3(R_err)
+            ang *= k_dt
+            n_lin, n_ang = np.sqrt(lin @ lin), np.sqrt(ang @ ang)
+            if n_lin > cap_lin:
+                lin *= cap_lin / n_lin
+            if n_ang > cap_ang:
+                ang *= cap_ang / n_ang
 
     def parameters(self):
         return {"type": self.type_name, "frames": list(self.frames), "gain": self.gain,
@@ -92,6 +105,8 @@ class LinearConstraint(InequalityConstraint):
     def set(self, C, lower=None, upper=None):
         C = np.atleast_2d(np.asarray(C, dtype=float))
         n = C.shape[0]
+        if n != self.C.shape[0]:
+            structure.changed()
         self.C = C
         self.lower = np.full(n, -np.inf) if lower is None else np.broadcast_to(np.asarray(lower, float), (n,)).copy()
         self.upper = np.full(n, np.inf) if upper is None else np.broadcast_to(np.asarray(upper, float), (n,)).copy()

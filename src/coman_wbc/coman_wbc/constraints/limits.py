@@ -97,6 +97,10 @@ class VelocityLimits(BoundConstraint):
         a1 = float(self.alpha)
         return a1 + (1.0 - a1) * level / (n_levels - 1)
 
+    def same_for_all_levels(self, n_levels: int) -> bool:
+        first = self.alpha_of(0, n_levels)
+        return all(self.alpha_of(i, n_levels) == first for i in range(1, n_levels))
+
     def apply(self, state, dt, level, n_levels, lb, ub):
         np.multiply(self.vmax, self.alpha_of(level, n_levels), out=self._scaled)
         np.minimum(ub, self._scaled, out=ub)

@@ -17,6 +17,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .. import structure
+
 
 class Task:
     """Base class. Subclasses set `axes` (row names) and implement `_bind(model)` and `update(state, dt)`."""
@@ -34,11 +36,21 @@ class Task:
         self.dim = int(dim)
         self.gain = float(gain)
         self.weight = float(weight)
-        self.active = True
+        self._active = True
         self.model = None
         self.A = np.zeros((0, 0))
         self.b = np.zeros(self.dim)
         self.error = np.zeros(self.dim)
+
+    @property
+    def active(self) -> bool:
+        return self._active
+
+    @active.setter
+    def active(self, value: bool) -> None:
+        if bool(value) != self._active:
+            self._active = bool(value)
+            structure.changed()
 
     # -- lifecycle
     def bind(self, model) -> "Task":
@@ -158,15 +170,24 @@ class SubTask(Task):
             self.rows = self.parent.rows_of(self._key)
         self.dim = len(self.rows)
         self.axes = tuple(self.parent.axes[r] for r in self.rows) if self.parent.axes else ()
-        self.A = np.zeros((self.dim, model.nv))
-        self.b = np.zeros(self.dim)
-        self.error = np.zeros(self.dim)
+        # contiguous ascending rows (the position rows of a pose, the joints of a posture): A, b and error are
+        # views of the parent's, which fills them in place, so nothing is copied per tick
+        r0 = int(self.rows[0]) if self.dim else 0
+        self.contiguous = bool(self.dim) and np.array_equal(self.rows, np.arange(r0, r0 + self.dim))
+        if self.contiguous:
+            sl = slice(r0, r0 + self.dim)
+            self.A, self.b, self.error = self.parent.A[sl], self.parent.b[sl], self.parent.error[sl]
+        else:
+            self.A = np.zeros((self.dim, model.nv))
+            self.b = np.zeros(self.dim)
+            self.error = np.zeros(self.dim)
 
     def update(self, state, dt):
         self.parent.update(state, dt)
-        np.take(self.parent.A, self.rows, axis=0, out=self.A)
-        np.take(self.parent.b, self.rows, out=self.b)
-        np.take(self.parent.error, self.rows, out=self.error)
+        if not self.contiguous:
+            np.take(self.parent.A, self.rows, axis=0, out=self.A)
+            np.take(self.parent.b, self.rows, out=self.b)
+            np.take(self.parent.error, self.rows, out=self.error)
 
     def hold(self, state):
         self.parent.hold(state)
