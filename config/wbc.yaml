@@ -1,10 +1,11 @@
 # Parameters of wbc_node (the whole-body IK). Every one is changeable online (ros2 param set /wbc <name> <value>)
-# except stack_file and backend; ranges are in the node's parameter descriptors.
+# except stack_file, backend and hierarchy; ranges are in the node's parameter descriptors.
 # The stack itself (tasks, levels, constraints, solver settings) is config/wbc_stack.yaml: the paper's Table I.
 /**:
   ros__parameters:
     rate: 250.0                  # IK ticks per second of robot time
     backend: daqp                # daqp (measured fastest, docs/wbc.md) | proxsuite | qpsolvers:<solver>
+    hierarchy: daqp              # daqp: one DAQP hierarchical call (with alpha_1 = 1) | cascade: one QP per level
     posture_beta: 1.0            # the paper's beta_2: 1 = pure postural; lower mixes in minimum effort
     swing_foot: none             # none = double support; l_sole / r_sole: that foot is a task, the other the stance
     alpha_1: 0.5                 # velocity allocation: level 1 gets 50 % of the velocity limits (Table I)

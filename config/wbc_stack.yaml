@@ -28,6 +28,8 @@ constraints:
 
 solver:
   backend: daqp               # daqp | proxsuite | qpsolvers:<solver>  (daqp measured fastest, docs/wbc.md)
+  hierarchy: daqp             # daqp: the whole stack in one DAQP hierarchical call when every level has the same
+                              # bounds (alpha_1 = 1); else, and for one level, the cascade of QPs (docs/wbc.md)
   regularization: 1.0e-6      # mu in (rad/s)^-2: + mu ||qdot||^2 in every level
   hierarchy_tolerance: 1.0e-5 # |A_j qdot - A_j qdot_j*| <= tol for the levels above (m/s, rad/s)
   on_failure: zero            # a cycle that cannot be solved returns qdot = 0

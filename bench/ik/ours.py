@@ -62,13 +62,14 @@ class OursRunner:
     label = "ours"
 
     def __init__(self, name: str, backend: str = "daqp", paper: bool = False, mu: float = MU,
-                 cap=CONTACT_CAP, tag: str = "", hierarchy: str = "cascade"):
+                 cap=CONTACT_CAP, tag: str = "", hierarchy: str | None = None):
         self.name = name
         self.backend = backend
         self.tag = tag
         model = RobotModel()
         if paper:
-            self.ik = WholeBodyIK.from_yaml(model=model, backend=backend, hierarchy=hierarchy)
+            extra = {} if hierarchy is None else {"hierarchy": hierarchy}
+            self.ik = WholeBodyIK.from_yaml(model=model, backend=backend, **extra)
             self.ik.set_contacts(list(FEET))
             self.ik.set_active("swing_foot", False)
             if cap is not None:
@@ -76,9 +77,10 @@ class OursRunner:
                 c.max_linear_step = c.max_angular_step = float(cap)
             self.ik.reset()
         else:
-            self.ik = WholeBodyIK(build_stack(name, model.nv, cap), model,
-                                  SolverSettings(backend=backend, regularization=mu,
-                                                                       hierarchy=hierarchy))
+            settings = SolverSettings(backend=backend, regularization=mu)
+            if hierarchy is not None:
+                settings.hierarchy = hierarchy
+            self.ik = WholeBodyIK(build_stack(name, model.nv, cap), model, settings)
         self.failures = 0
         self.retries = 0
 

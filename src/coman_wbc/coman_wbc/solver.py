@@ -230,8 +230,10 @@ class HierarchicalSolver:
             r += m
             if m:
                 break_points.append(nv + r)
+        # one level is one QP: the cascade's (H = Abar^T Abar + mu I, warm-started) is faster than a hierarchy
+        # of one level of soft rows (measured: 25 against 60 us on L1)
         self.daqp_hierarchy = (DaqpHierarchy(nv, n_eq, rows, break_points, s)
-                               if s.hierarchy == "daqp" and rows > n_eq + n_gen else None)
+                               if s.hierarchy == "daqp" and len(break_points) > 2 else None)
         self._signature = sig
         self._bounds_checked = False
         self.rebuilds += 1

@@ -68,7 +68,7 @@ class WbcNode(Node):
         self.log = ThrottledLogger(self.get_logger())
         self._declare_parameters()
         p = self._param
-        self.ik = WholeBodyIK.from_yaml(p("stack_file") or None, backend=p("backend"))
+        self.ik = WholeBodyIK.from_yaml(p("stack_file") or None, backend=p("backend"), hierarchy=p("hierarchy"))
         self.estimator = BaseEstimator(build_pinocchio_model())
         self.dt = 1.0 / p("rate")
 
@@ -114,8 +114,8 @@ class WbcNode(Node):
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
         self.get_logger().info(
-            f"wbc: stack {self.ik.stack!r}; backend {p('backend')}; {p('rate'):.0f} Hz on the robot's clock; "
-            "waiting for the limbs' setpoints to seed q_d")
+            f"wbc: stack {self.ik.stack!r}; backend {p('backend')}, hierarchy {p('hierarchy')}; "
+            f"{p('rate'):.0f} Hz on the robot's clock; waiting for the limbs' setpoints to seed q_d")
 
     # ------------------------------------------------------------------ parameters
     def _param(self, name):
@@ -125,6 +125,9 @@ class WbcNode(Node):
         declare(self, "rate", 250.0, "IK ticks per second of robot time [Hz]", low=10.0, high=1000.0)
         declare(self, "stack_file", "", "stack YAML ('' = config/wbc_stack.yaml)", read_only=True)
         declare(self, "backend", "daqp", "QP back-end: daqp | proxsuite | qpsolvers:<name>", read_only=True)
+        declare(self, "hierarchy", "daqp", "daqp: the stack in one DAQP hierarchical call where every level has "
+                "the same bounds (alpha_1 = 1), else the cascade | cascade: one QP per level",
+                choices=("daqp", "cascade"), read_only=True)
         declare(self, "posture_beta", 1.0, "beta_2: 1 = pure postural, lower mixes in minimum effort",
                 low=0.0, high=1.0)
         declare(self, "swing_foot", "none", "none = double support; l_sole/r_sole: that foot is a task",
