@@ -34,6 +34,7 @@ class Contact(EqualityConstraint):
         self.max_angular_step = float(max_angular_step)  # rad per tick
         self._placements: dict[str, tuple] = {}  # frame -> (p_c, R_c^T) of the contact
         self._R_err = np.zeros((3, 3))
+        self._cap_buffer, self._cap_key = None, None  # see _cap_buffers
 
     def _bind(self, model):
         self._ids = model.require(frames=self.frames)
@@ -57,30 +58,43 @@ class Contact(EqualityConstraint):
         return 6 * len(self.frames)
 
     def update(self, state, dt, E, e):
-        k_dt = -self.gain / dt
-        cap_lin, cap_ang = self.max_linear_step / dt, self.max_angular_step / dt
+        if self.gain <= 0.0:
+            for k, fid in enumerate(self._ids):
+                E[6 * k:6 * k + 6] = state.jacobian(fid)
+            e[:] = 0.0
+            return
         R_err = self._R_err
         for k, (name, fid) in enumerate(zip(self.frames, self._ids)):
             E[6 * k:6 * k + 6] = state.jacobian(fid)
-            lin, ang = e[6 * k:6 * k + 3], e[6 * k + 3:6 * k + 6]
-            if self.gain <= 0.0:
-                e[6 * k:6 * k + 6] = 0.0
-                continue
             oMf = state.placement(fid)
             p, R = oMf.translation, oMf.rotation  # views into pinocchio's data: read only
             ref = self._placements.get(name)
             if ref is None:  # anchored where the foot is now, as arrays (p_c, R_c^T)
                 ref = self._placements[name] = (p.copy(), R.T.copy())
-            np.subtract(p, ref[0], out=lin)
-            lin *= k_dt
+            np.subtract(p, ref[0], out=e[6 * k:6 * k + 3])
             np.dot(R, ref[1], out=R_err)
-            ang[:] = pin.log3(R_err)
-            ang *= k_dt
-            n_lin, n_ang = np.sqrt(lin @ lin), np.sqrt(ang @ ang)
-            if n_lin > cap_lin:
-                lin *= cap_lin / n_lin
-            if n_ang > cap_ang:
-                ang *= cap_ang / n_ang
+            e[6 * k + 3:6 * k + 6] = pin.log3(R_err)
+        e *= -self.gain / dt
+        # the caps, per 3-vector [linear, angular] of every foot (one pass; rarely active)
+        rows = e.reshape(-1, 3)
+        caps, squares, norms, over = self._cap_buffers(len(rows), dt)
+        np.multiply(rows, rows, out=squares)
+        squares.sum(axis=1, out=norms)
+        np.sqrt(norms, out=norms)
+        np.greater(norms, caps, out=over)
+        if over.any():
+            rows[over] *= (caps[over] / norms[over])[:, None]
+
+    def _cap_buffers(self, n: int, dt: float):
+        """Per 3-vector caps (m/s, rad/s) and work arrays, remade only when the frames, caps or dt change."""
+        key = (n, self.max_linear_step, self.max_angular_step, dt)
+        if self._cap_key != key:
+            caps = np.empty(n)
+            caps[0::2] = self.max_linear_step / dt
+            caps[1::2] = self.max_angular_step / dt
+            self._cap_buffer = (caps, np.empty((n, 3)), np.empty(n), np.empty(n, dtype=bool))
+            self._cap_key = key
+        return self._cap_buffer
 
     def parameters(self):
         return {"type": self.type_name, "frames": list(self.frames), "gain": self.gain,
