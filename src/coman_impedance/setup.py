@@ -10,8 +10,9 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name + '/config', ['../../config/impedance_profiles.yaml']),
     ],
-    install_requires=["setuptools", "numpy", 'pin'],
+    install_requires=["setuptools", "numpy", 'pin', 'pyyaml', 'scipy'],
     zip_safe=False,
     maintainer="COMAN WBC developers",
     maintainer_email="coman-wbc@example.org",

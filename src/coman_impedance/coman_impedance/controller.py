@@ -9,6 +9,7 @@ from collections.abc import Mapping
 import numpy as np
 
 from coman_description.robot import load_description
+from coman_impedance.gains import GainRamp
 from coman_impedance.gravity import FEET, ContactConsistentGravity
 from coman_impedance.law import ImpedanceLaw
 from coman_impedance.setpoint import SetpointHold
@@ -28,7 +29,7 @@ class LimbImpedance:
     def __init__(self, limb: str, stiffness: Mapping[str, float], damping: Mapping[str, float], *,
                  gravity_compensation: bool = True, contact_force_threshold: float = 40.0,
                  contact_force_hysteresis: float = 20.0, setpoint_timeout_s: float = 0.1, startup_ramp_s: float = 0.2,
-                 gravity=None):
+                 gain_ramp_s: float = 0.5, gravity=None):
         desc = load_description()
         self.limb = limb
         self.joint_names = desc.limbs[limb]
@@ -39,6 +40,7 @@ class LimbImpedance:
         self.setpoint = SetpointHold(self.joint_names, desc.joint_names, setpoint_timeout_s)
         self.law = ImpedanceLaw([stiffness[j] for j in self.joint_names], [damping[j] for j in self.joint_names],
                                 desc.effort_limit[self._index])
+        self.gain_ramp = GainRamp(self.law.stiffness, self.law.damping, gain_ramp_s)
         self.gravity_compensation = bool(gravity_compensation)
         n = len(self.joint_names)
         self.q = np.zeros(n)
@@ -54,12 +56,10 @@ class LimbImpedance:
         self._tau_at_start = np.zeros(n)
         self._tau = np.zeros(n)
 
-    def set_gain(self, joint: str, stiffness: float | None = None, damping: float | None = None) -> None:
-        k = self.joint_names.index(joint)
-        if stiffness is not None:
-            self.law.stiffness[k] = stiffness
-        if damping is not None:
-            self.law.damping[k] = damping
+    def set_gains(self, stiffness=None, damping=None) -> None:
+        """New gains for the limb's joints (arrays in `joint_names` order, None = keep), reached over
+        `gain_ramp.duration_s` of robot time from the next step on: the torque never jumps (gains.GainRamp)."""
+        self.gain_ramp.set_targets(stiffness, damping)
 
     def set_base_orientation(self, imu_orientation) -> str | None:
         return self.gravity.set_base_orientation(imu_orientation)
@@ -86,6 +86,7 @@ class LimbImpedance:
         np.take(qdot_robot, self._index, out=self.qdot)
         self.setpoint.start_from_measured(self.q)
         self.setpoint.update_time(now)
+        self.gain_ramp.update(now)
         if self.gravity_compensation:
             stance = self.stance.stance_feet if self.uses_contacts else NO_CONTACT
             np.take(self.gravity.compute(q_robot, stance), self._index, out=self.tau_gravity)

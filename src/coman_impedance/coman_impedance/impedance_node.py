@@ -18,8 +18,9 @@ from sensor_msgs.msg import Imu, JointState
 
 from coman_description.robot import LIMBS, load_description
 from coman_impedance.controller import LimbImpedance
-from coman_impedance.gains import check_gains, gain_ranges
+from coman_impedance.gains import check_gain_set, gain_ranges, scaled_gains
 from coman_impedance.gravity import FEET
+from coman_impedance.profiles import NOMINAL, load_profiles
 from coman_impedance.setpoint import SetpointHold
 from coman_impedance.stance import FOOT_FT_SENSORS
 from coman_ros.joint_state import JointStateReader, make_joint_state
@@ -41,12 +42,25 @@ class ImpedanceNode(Node):
         self.limb = limb
         self._armature = dict(zip(desc.joint_names, desc.armature))
         joints = desc.limbs[limb]
-        stiffness = {j: self._declare_gain("stiffness", j) for j in joints}
-        damping = {j: self._declare_gain("damping", j) for j in joints}
-        for j in joints:
-            reason = check_gains(j, stiffness[j], damping[j], self._armature[j])
-            if reason:
-                raise SystemExit(reason)
+        # the gains the node starts with are the nominal ones that gain profiles scale
+        self._nominal = {kind: {j: self._declare_gain(kind, j) for j in joints} for kind in ("stiffness", "damping")}
+        scale = declare(self, "gain_scale", 1.0, "limb-wide scale: stiffness x scale, damping x sqrt(scale) (same "
+                        "damping ratios); the scaled gains must stay inside their ranges", low=0.0, high=4.0)
+        gain_ramp = declare(self, "gain_ramp_s", 0.5, "a gain change (gains, gain_scale, gain_profile) is ramped "
+                            "linearly over this robot time (s)", low=0.01, high=10.0)
+        profiles_file = declare(self, "gain_profiles_file", "", "gain profiles YAML ('' = "
+                                "config/impedance_profiles.yaml)", read_only=True)
+        try:
+            self._profiles = load_profiles(profiles_file or None)
+        except (OSError, ValueError) as err:
+            raise SystemExit(f"gain profiles: {err}") from None
+        profile = declare(self, "gain_profile", NOMINAL, "sets this limb's gains to the profile's factors times the "
+                          "nominal gains (config/impedance.yaml), ramped", choices=tuple(self._profiles))
+        stiffness, damping = scaled_gains([self._nominal["stiffness"][j] for j in joints],
+                                          [self._nominal["damping"][j] for j in joints], scale)
+        reason = check_gain_set(joints, stiffness, damping, [self._armature[j] for j in joints])
+        if reason:
+            raise SystemExit(reason)
         gravity_compensation = declare(self, "gravity_compensation", True,
                                        "add the gravity torques g(q) (contact-consistent for the legs)")
         threshold = declare(self, "contact_force_threshold", 40.0,
@@ -59,11 +73,17 @@ class ImpedanceNode(Node):
         ramp = declare(self, "startup_ramp_s", 0.2, "at start, the torque ramps from what the joints get (the "
                        "/joint_states effort) to the law over this robot time (s); 0 = no ramp",
                        low=0.0, high=5.0, read_only=True)
-        self.controller = LimbImpedance(limb, stiffness, damping, gravity_compensation=gravity_compensation,
+        self.controller = LimbImpedance(limb, dict(zip(joints, stiffness)), dict(zip(joints, damping)),
+                                        gravity_compensation=gravity_compensation,
                                         contact_force_threshold=threshold, contact_force_hysteresis=hysteresis,
-                                        setpoint_timeout_s=timeout, startup_ramp_s=ramp)
+                                        setpoint_timeout_s=timeout, startup_ramp_s=ramp, gain_ramp_s=gain_ramp)
+        self.add_pre_set_parameters_callback(self._expand_profile)
         self.add_on_set_parameters_callback(self._check_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
+        if profile != NOMINAL:  # a profile from the parameters file: its gains, through the same checks
+            result = self.set_parameters([Parameter("gain_profile", value=profile)])[0]
+            if not result.successful:
+                raise SystemExit(f"gain_profile {profile}: {result.reason}")
 
         self._joint_states = JointStateReader(desc.joint_names, fields=("position", "velocity", "effort"))
         self._command = make_joint_state(joints)
@@ -96,16 +116,40 @@ class ImpedanceNode(Node):
             raise SystemExit(f"parameter {name} is not set: start the node with --params-file "
                              f"config/impedance.yaml") from None
 
+    def _expand_profile(self, params):
+        """gain_profile := P becomes P's gains for this limb's joints, in the same (atomic) change; gains named
+        explicitly in that change win."""
+        profile = next((p.value for p in params if p.name == "gain_profile"), None)
+        if profile not in self._profiles:
+            return params  # no profile in this change, or an unknown one (rejected by _check_parameters)
+        named = {p.name for p in params}
+        factors = dict(zip(("stiffness", "damping"), self._profiles[profile][self.limb]))
+        extra = [Parameter(f"{kind}.{j}", value=value * factors[kind]) for kind, gains in self._nominal.items()
+                 for j, value in gains.items() if f"{kind}.{j}" not in named]
+        return list(params) + extra
+
+    def _gains(self, new: dict):
+        """The limb's (stiffness, damping) arrays that the parameters give, with `new` overriding the current."""
+        def value(name):
+            return float(new[name] if name in new else self.get_parameter(name).value)
+
+        joints = self.controller.joint_names
+        return scaled_gains([value(f"stiffness.{j}") for j in joints], [value(f"damping.{j}") for j in joints],
+                            value("gain_scale"))
+
     def _check_parameters(self, params) -> SetParametersResult:
-        """Reject gain pairs that would be unstable and an inconsistent contact hysteresis, as one change."""
+        """Reject gain sets that would be unstable or out of range, unknown profiles and an inconsistent contact
+        hysteresis, as one change."""
         new = {p.name: p.value for p in params}
-        for joint in self.controller.joint_names:
-            keys = (f"stiffness.{joint}", f"damping.{joint}")
-            if any(k in new for k in keys):
-                stiffness, damping = (float(new.get(k, self.get_parameter(k).value)) for k in keys)
-                reason = check_gains(joint, stiffness, damping, self._armature[joint])
-                if reason:
-                    return SetParametersResult(successful=False, reason=reason)
+        if "gain_profile" in new and new["gain_profile"] not in self._profiles:
+            return SetParametersResult(successful=False, reason=f"gain_profile={new['gain_profile']!r} is not one "
+                                       f"of {', '.join(self._profiles)}")
+        if any(name.startswith(("stiffness.", "damping.")) or name == "gain_scale" for name in new):
+            stiffness, damping = self._gains(new)
+            joints = self.controller.joint_names
+            reason = check_gain_set(joints, stiffness, damping, [self._armature[j] for j in joints])
+            if reason:
+                return SetParametersResult(successful=False, reason=reason)
         if "contact_force_threshold" in new or "contact_force_hysteresis" in new:
             threshold = new.get("contact_force_threshold", self.get_parameter("contact_force_threshold").value)
             hysteresis = new.get("contact_force_hysteresis", self.get_parameter("contact_force_hysteresis").value)
@@ -117,12 +161,11 @@ class ImpedanceNode(Node):
 
     def _apply_parameters(self, params) -> None:
         controller = self.controller
+        if any(p.name.startswith(("stiffness.", "damping.")) or p.name == "gain_scale" for p in params):
+            controller.set_gains(*self._gains({}))
         for p in params:
-            kind, _, joint = p.name.partition(".")
-            if kind == "stiffness":
-                controller.set_gain(joint, stiffness=p.value)
-            elif kind == "damping":
-                controller.set_gain(joint, damping=p.value)
+            if p.name == "gain_ramp_s":
+                controller.gain_ramp.duration_s = float(p.value)
             elif p.name == "gravity_compensation":
                 controller.gravity_compensation = bool(p.value)
             elif p.name == "setpoint_timeout":
