@@ -224,13 +224,15 @@ def test_gain_parameters_are_range_checked_and_stability_checked(graph, ros_node
     accepted = set_parameters(bridge, client, [Parameter("stiffness.WaistSag", value=800.0),
                                                Parameter("damping.WaistSag", value=8.0)])
     assert all(r.successful for r in accepted)
-    # the new stiffness acts: 0.01 rad below the setpoint gives 800 * 0.01 N m more (plus the gravity change)
+    # the new stiffness acts once ramped in (gain_ramp_s, 0.5 s of robot time from the next state): 0.01 rad below
+    # the setpoint gives 800 * 0.01 N m more (plus the gravity change)
     sag = DESC.index(["WaistSag"])[0]
     q = DESC.home.copy()
-    before = bridge.step(0.001, q)
+    bridge.step(0.001, q)
+    before = bridge.step(0.6, q)
     gravity_before = gravity.compute(q, (False, False))[sag]
     q[sag] -= 0.01
-    after = bridge.step(0.002, q)
+    after = bridge.step(0.601, q)
     gravity_change = gravity.compute(q, (False, False))[sag] - gravity_before
     joint = list(DESC.limbs[limb]).index("WaistSag")
     assert after.effort[joint] - before.effort[joint] == pytest.approx(8.0 + gravity_change, abs=1e-6)

@@ -21,6 +21,7 @@ setup(
     entry_points={
         "console_scripts": [
             'impedance_node = coman_impedance.impedance_node:main',
+            'cartesian_stiffness_node = coman_impedance.cartesian_stiffness_node:main',
         ],
     },
 )

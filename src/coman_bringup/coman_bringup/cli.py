@@ -4,6 +4,7 @@
   coman demo   [--video F.mp4] [--bag DIR] [--out DIR] [--no-ik]  the paper's experiment, summary.json + plots
   coman teleop                                                    keyboard teleoperation of a wrist, foot or the CoM
   coman target r_wrist --dx 0.05                                  one reference relative to the current one
+  coman push   [--cases stiff,soft,anisotropic] [--axes x,y,z]    Cartesian stiffness at the wrist, checked by pushing it
 
 Every node runs in its own process with the graph environment of coman_bringup.env.
 """
@@ -97,6 +98,12 @@ def cmd_target(args) -> int:
     return run(args.task, offset, args.domain, timeout_s=args.timeout, wait=args.wait)
 
 
+def cmd_push(args) -> int:
+    from coman_bringup.push import run_push
+
+    return run_push(args)
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="coman", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -130,6 +137,11 @@ def main(argv=None) -> int:
     target.add_argument("--wait", action="store_true", help="exit once the tracked reference reached the target")
     target.add_argument("--domain", type=int, default=None, help="ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID or 0)")
     target.set_defaults(func=cmd_target)
+    push = sub.add_parser("push", help="request a Cartesian stiffness at r_wrist, push the wrist, compare deflections")
+    from coman_bringup.push import add_arguments as add_push_arguments
+
+    add_push_arguments(push)
+    push.set_defaults(func=cmd_push)
     args = parser.parse_args(argv)
     return args.func(args)
 

@@ -15,6 +15,7 @@ from coman_bringup.env import config_file, graph_env
 EXECUTABLES = {
     "sim_bridge_node": "coman_sim_bridge.sim_bridge_node",
     "impedance_node": "coman_impedance.impedance_node",
+    "cartesian_stiffness_node": "coman_impedance.cartesian_stiffness_node",
     "wbc_node": "coman_wbc.wbc_node",
     "teleop_node": "coman_bringup.teleop_node",
 }
@@ -107,6 +108,9 @@ class Graph:
     def add_impedance(self, limb: str, params=None, params_files=("impedance.yaml",)) -> NodeProcess:
         return self.add(f"impedance_{limb}", "impedance_node", params_files, {"limb": limb, **(params or {})},
                         namespace="/impedance", node_name=limb)
+
+    def add_cartesian_stiffness(self, params=None) -> NodeProcess:
+        return self.add("cartesian_stiffness", "cartesian_stiffness_node", (), params)
 
     def add_wbc(self, params=None, params_files=("wbc.yaml",)) -> NodeProcess:
         return self.add("wbc", "wbc_node", params_files, params)

@@ -22,7 +22,8 @@ request) and independent of the request's scale: an anisotropic request is match
 as along its stiff ones. It is a bounded linear least squares, solved exactly (scipy's BVLS); the joints' gain
 ranges (gains.gain_ranges, the stability ranges) bound k from above, and k_min = MIN_STIFFNESS_FRACTION k_max keeps
 every joint holding its setpoint. Joints the request does not constrain (e.g. the wrist joints under a 3x3
-translational request) are drawn, with a tiny weight, towards the limb's present gains (`preferred`). When J is
+translational request) are drawn, with a tiny weight, towards `preferred` (default PREFERRED_FRACTION k_max,
+the geometric middle of the bounds: 200 N m/rad for a shoulder or elbow, 50 for a wrist, near the nominal gains). When J is
 square and invertible and J^T K_x J is diagonal the optimum is exact (C = J K_q^-1 J^T = K_x^-1); the naive
 choice k = diag(J^T K_x J) is feasible for the same problem, so the optimum is never worse than it.
 
@@ -43,6 +44,7 @@ from coman_impedance.gains import check_gain_set, gain_ranges
 # frame -> limb whose joints realise its stiffness (the chain from the Waist)
 FRAMES = {"l_wrist": "left_arm", "r_wrist": "right_arm", "l_sole": "left_leg", "r_sole": "right_leg"}
 MIN_STIFFNESS_FRACTION = 0.01
+PREFERRED_FRACTION = 0.1
 PREFERENCE_WEIGHT = 1e-4  # towards `preferred` in the unit-free variables: changes the squared error < 1e-5
 FD_STEP = 1e-6  # rad, central differences of J^T F for the geometric term
 
@@ -86,7 +88,8 @@ def best_diagonal(jacobian: np.ndarray, requested: np.ndarray, k_min: np.ndarray
     # unknowns u_i = c_i k_max_i in [1, k_max_i / k_min_i]: all of order one
     a = np.einsum("ai,bi->abi", wj, wj).reshape(m * m, n) / k_max
     b = np.eye(m).ravel()
-    pref = np.clip(k_max / (preferred if preferred is not None else k_max), 1.0, k_max / k_min)
+    preferred = PREFERRED_FRACTION * k_max if preferred is None else preferred
+    pref = np.clip(k_max / preferred, 1.0, k_max / k_min)
     a = np.vstack((a, PREFERENCE_WEIGHT * np.eye(n)))
     b = np.concatenate((b, PREFERENCE_WEIGHT * pref))
     u = lsq_linear(a, b, bounds=(np.ones(n), k_max / k_min), method="bvls").x
@@ -183,7 +186,7 @@ class CartesianStiffness:
               damping_ratio: float = 0.7, preferred=None) -> StiffnessSolution:
         """The diagonal joint impedance of `frame`'s limb for Cartesian stiffness `requested` (3x3 translational
         or 6x6) at joint positions `joints_q` (29, project order). `wrench`: the external load (6, the request's
-        axes) for the geometric term (None: unloaded). `preferred`: the limb's present stiffnesses. ValueError
+        axes) for the geometric term (None: unloaded). `preferred`: see `best_diagonal`. ValueError
         if the frame, the request or the resulting gains are not acceptable."""
         requested = stiffness_matrix(np.asarray(requested, dtype=float).ravel())
         j6, _ = self.jacobian(joints_q, frame, reference_frame)

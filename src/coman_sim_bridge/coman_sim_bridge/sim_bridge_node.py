@@ -125,6 +125,10 @@ class SimBridge(Node):
                                          "catch up with the wall clock; a larger lag is dropped", low=1, high=1000)
         self.rtf_log_period_s = declare(self, "rtf_log_period_s", 5.0, "wall time between real-time factor log "
                                         "lines [s]", low=0.5, high=3600.0)
+        self.max_external_force = declare(self, "max_external_force", 200.0, "largest force accepted on "
+                                          "/sim/external_wrench [N]", low=0.0, high=5000.0)
+        self.max_external_torque = declare(self, "max_external_torque", 50.0, "largest torque accepted on "
+                                           "/sim/external_wrench [N m]", low=0.0, high=1000.0)
         self.duration_s = declare(self, "duration_s", 0.0, "exit cleanly after this much sim time (0: run forever) "
                                   "[s]", low=0.0, high=1.0e6, read_only=True)
         posture = declare(self, "initial_posture", "home", "posture the simulation starts (and is held) in",
@@ -157,6 +161,8 @@ class SimBridge(Node):
         for limb in LIMBS:
             self.create_subscription(JointState, f"/impedance/{limb}/command",
                                      lambda msg, limb=limb: self._on_command(limb, msg), 1)
+        self._pushed: set[str] = set()  # bodies under an external wrench
+        self.create_subscription(WrenchStamped, "/sim/external_wrench", self._on_external_wrench, 10)
 
         # main-loop state
         self._executor = None
@@ -183,7 +189,8 @@ class SimBridge(Node):
         for p in params:
             if p.name == "mode" and p.value != self.mode:
                 self._pace_origin = None  # realtime restarts its pacing from the current sim time
-            if p.name in ("mode", "lockstep_timeout_s", "clock_every_steps", "max_catchup_steps", "rtf_log_period_s"):
+            if p.name in ("mode", "lockstep_timeout_s", "clock_every_steps", "max_catchup_steps", "rtf_log_period_s",
+                          "max_external_force", "max_external_torque"):
                 setattr(self, p.name, p.value)
             elif p.name == "watchdog_timeout_s":
                 self.watchdog_timeout_s = self.watchdog.timeout_s = p.value
@@ -229,6 +236,39 @@ class SimBridge(Node):
             if not np.isfinite(np.frombuffer(values)).all():
                 return f"{field} contains NaN or inf"
         return None
+
+    def _on_external_wrench(self, msg: WrenchStamped) -> None:
+        """A push (docs/interfaces.md): applied at the origin of body header.frame_id, in world axes, every step
+        until replaced; zero removes it. Bad ones are rejected with a throttled warning and change nothing."""
+        body = msg.header.frame_id
+        f, t = msg.wrench.force, msg.wrench.torque
+        wrench = (f.x, f.y, f.z, t.x, t.y, t.z)
+        reason = None
+        if not all(math.isfinite(v) for v in wrench):
+            reason = "NaN or inf"
+        elif math.hypot(*wrench[:3]) > self.max_external_force or math.hypot(*wrench[3:]) > self.max_external_torque:
+            reason = (f"|F| {math.hypot(*wrench[:3]):.4g} N / |M| {math.hypot(*wrench[3:]):.4g} N m above "
+                      f"max_external_force {self.max_external_force:g} / max_external_torque "
+                      f"{self.max_external_torque:g}")
+        elif body in ("", "world"):
+            reason = "header.frame_id must name the robot link to push"
+        if reason is None:
+            try:
+                self.sim.set_external_wrench(body, wrench)
+            except ValueError as err:
+                reason = str(err)
+        if reason:
+            self._warn.warn(f"push:{reason[:40]}", f"rejected /sim/external_wrench on {body!r}: {reason}; the "
+                            "external wrenches stay as they were")
+            return
+        # logged when a body starts or stops being pushed, not at every new value (a wrench may be streamed)
+        if any(wrench) and body not in self._pushed:
+            self._pushed.add(body)
+            self.get_logger().info(f"external wrench on {body} from t = {self.sim.time:.3f} s: F = {wrench[:3]} N, "
+                                   f"M = {wrench[3:]} N m (world axes)")
+        elif not any(wrench) and body in self._pushed:
+            self._pushed.discard(body)
+            self.get_logger().info(f"external wrench on {body} removed at t = {self.sim.time:.3f} s")
 
     # ---- main loop -----------------------------------------------------------------------------------------
     def run(self, executor) -> None:

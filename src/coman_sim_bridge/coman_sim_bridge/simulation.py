@@ -36,6 +36,9 @@ class Simulation:
         self._base_pose = np.zeros(7)  # x y z qw qx qy qz
         self._base_twist = np.zeros(6)  # v and w of the Waist, both in the Waist frame
         self._rot = np.zeros(9)
+        self._external: dict[int, np.ndarray] = {}  # body id -> [force, torque] in world, at the body's origin
+        self._lever = np.zeros(3)
+        self._moment = np.zeros(3)
         self.reset()
 
     @property
@@ -66,6 +69,7 @@ class Simulation:
         mujoco.mj_forward(m, d)
         self.steps = 0
         self.tau[:] = 0.0
+        self._external.clear()
         self._read_joints()
 
     def _lowest_point(self) -> float:
@@ -81,10 +85,42 @@ class Simulation:
         """Apply `tau` (project's joint order, clamped to the effort limits) for one timestep."""
         np.clip(tau, -self.effort_limit, self.effort_limit, out=self.tau)
         self._ctrl_view[:] = self.tau
+        if self._external:
+            self._apply_external()
         mujoco.mj_step2(self.model, self.data)
         mujoco.mj_step1(self.model, self.data)
         self.steps += 1
         self._read_joints()
+
+    def set_external_wrench(self, body: str, wrench) -> None:
+        """Push the robot: [force (N), torque (N m)] in world axes, applied at the origin of `body` (a link of
+        the URDF) in every step from now on, until replaced; an all-zero wrench removes it. ValueError for an
+        unknown body, the world, or a wrench that is not 6 finite numbers."""
+        try:
+            b = self.model.body(body).id
+        except KeyError:
+            raise ValueError(f"unknown body {body!r}") from None
+        if b == 0:
+            raise ValueError("the world cannot be pushed")
+        w = np.asarray(wrench, dtype=float)
+        if w.shape != (6,) or not np.isfinite(w).all():
+            raise ValueError("a wrench is 6 finite numbers: force, torque")
+        if not w.any():
+            self._external.pop(b, None)
+            self.data.xfrc_applied[b] = 0.0
+        else:
+            self._external[b] = w.copy()
+
+    def _apply_external(self) -> None:
+        """MuJoCo applies xfrc_applied's force at the body's centre of mass: add the moment that moves it to the
+        body's origin (the present kinematics: mj_step1 of the last step computed them)."""
+        d = self.data
+        for b, w in self._external.items():
+            xfrc = d.xfrc_applied[b]
+            xfrc[:3] = w[:3]
+            np.subtract(d.xpos[b], d.xipos[b], out=self._lever)
+            mujoco.mju_cross(self._moment, self._lever, w[:3])
+            np.add(w[3:], self._moment, out=xfrc[3:])
 
     def _read_joints(self) -> None:
         np.take(self.data.qpos, self.layout.qpos_adr, out=self.q)
