@@ -74,3 +74,15 @@ def test_out_of_range_gains_are_refused_and_change_nothing_then_a_profile_ramps_
     np.testing.assert_allclose((efforts[-1] - reference)[~saturated], expected_change[~saturated], rtol=1e-6)
     steps = np.abs(np.diff(np.vstack((reference, efforts)), axis=0))
     assert (steps <= expected_change * 0.001 / ramp_s * 1.01 + 1e-9).all()
+
+
+def test_a_profile_from_the_start_parameters_sets_the_gains_it_names(graph, ros_node):
+    graph.add_impedance("left_arm", {"gain_profile": "soft"})
+    bridge = Bridge(ros_node, "left_arm")
+    bridge.start(DESC.home)
+    client = AsyncParameterClient(ros_node, "/impedance/left_arm")
+    bridge.spin_until(client.services_are_ready)
+    joints = DESC.limbs["left_arm"]
+    values = get_values(bridge, client, [f"stiffness.{j}" for j in joints] + [f"damping.{j}" for j in joints])
+    np.testing.assert_allclose(values, [0.2 * GAINS["stiffness"][j] for j in joints]
+                               + [0.45 * GAINS["damping"][j] for j in joints])

@@ -1,6 +1,7 @@
 """The `coman` command: start the graph, run the headless demo, report.
 
-  coman up     [--mode realtime|lockstep] [--no-ik] [--viewer]   start the graph, show who is alive, Ctrl-C stops
+  coman up     [--mode realtime|lockstep] [--no-ik] [--viewer] [--cartesian-stiffness]
+                                                                  start the graph, show who is alive, Ctrl-C stops
   coman demo   [--video F.mp4] [--bag DIR] [--out DIR] [--no-ik]  the paper's experiment, summary.json + plots
   coman teleop                                                    keyboard teleoperation of a wrist, foot or the CoM
   coman target r_wrist --dx 0.05                                  one reference relative to the current one
@@ -56,6 +57,8 @@ def cmd_up(args) -> int:
     stop = _stop_on_signals()
     with Graph(domain, run_dir) as graph:
         start_robot(graph, args.mode, {"viewer": args.viewer}, ik=not args.no_ik)
+        if args.cartesian_stiffness:
+            graph.add_cartesian_stiffness()
         print(f"coman up: domain {domain}, logs in {run_dir / 'logs'}  (Ctrl-C stops everything)")
         last = None
         while not stop["flag"]:
@@ -113,6 +116,8 @@ def main(argv=None) -> int:
     up.add_argument("--viewer", action="store_true", help="open the MuJoCo viewer (needs a desktop)")
     up.add_argument("--no-ik", action="store_true", help="the robot only: bridge and impedance nodes")
     up.add_argument("--restart-ik", action="store_true", help="restart the IK whenever it dies")
+    up.add_argument("--cartesian-stiffness", action="store_true",
+                    help="also start cartesian_stiffness_node (Cartesian stiffness requests, docs/impedance.md)")
     up.add_argument("--domain", type=int, default=None, help="ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID or 0)")
     up.add_argument("--out", default=None, help="where run folders go (default ./out)")
     up.set_defaults(func=cmd_up)

@@ -90,7 +90,8 @@ class Recorder:
     def _on_joint_states(self, msg: JointState):
         t = stamp_s(msg)
         self.latest_joint_stamp = t
-        if len(msg.position) == self.desc.n_joints:
+        n = self.desc.n_joints
+        if len(msg.position) == n and len(msg.velocity) == n and len(msg.effort) == n:  # rows of one width
             self._append("joint_states", np.concatenate(([t], msg.position, msg.velocity, msg.effort)))
 
     def _on_odom(self, msg: Odometry):
