@@ -36,7 +36,8 @@ def test_a_push_acts_at_the_link_origin_in_world_axes_until_removed():
 def test_bad_pushes_are_refused_and_change_nothing():
     sim = Simulation()
     for body, wrench, reason in (("nowhere", np.ones(6), "unknown body"), ("world", np.ones(6), "world"),
-                                 ("r_wrist", [1.0, np.nan, 0, 0, 0, 0], "6 finite"), ("r_wrist", [1.0, 2.0], "6 finite")):
+                                 ("r_wrist", [1.0, np.nan, 0, 0, 0, 0], "6 finite"),
+                                 ("r_wrist", [1.0, 2.0], "6 finite")):
         with pytest.raises(ValueError, match=reason):
             sim.set_external_wrench(body, wrench)
         sim.step(np.zeros(29))

@@ -231,8 +231,9 @@ class PushScenario:
             self.push(np.zeros(3))
             self.out(f"  t = {self.now:6.3f} s  {case} push {timing.force:g} N along {axis}: measured "
                      f"{1e3 * push.along_force(push.measured):.3f} mm, achieved predicts "
-                     f"{1e3 * push.along_force(push.predicted_achieved):.3f} mm (error {100 * push.error_vs_achieved:.1f} "
-                     f"%), requested predicts {1e3 * push.along_force(push.predicted_requested):.3f} mm")
+                     f"{1e3 * push.along_force(push.predicted_achieved):.3f} mm (error "
+                     f"{100 * push.error_vs_achieved:.1f} %), requested predicts "
+                     f"{1e3 * push.along_force(push.predicted_requested):.3f} mm")
             self.wait_until(self.now + timing.release_s)
         return result
 

@@ -23,8 +23,8 @@ as along its stiff ones. It is a bounded linear least squares, solved exactly (s
 ranges (gains.gain_ranges, the stability ranges) bound k from above, and k_min = MIN_STIFFNESS_FRACTION k_max keeps
 every joint holding its setpoint. Joints the request does not constrain (e.g. the wrist joints under a 3x3
 translational request) are drawn, with a tiny weight, towards `preferred` (default PREFERRED_FRACTION k_max,
-the geometric middle of the bounds: 200 N m/rad for a shoulder or elbow, 50 for a wrist, near the nominal gains). When J is
-square and invertible and J^T K_x J is diagonal the optimum is exact (C = J K_q^-1 J^T = K_x^-1); the naive
+the geometric middle of the bounds: 200 N m/rad for a shoulder or elbow, 50 for a wrist, near the nominal
+gains). When J is square and invertible and J^T K_x J is diagonal the optimum is exact (C = J K_q^-1 J^T = K_x^-1); the naive
 choice k = diag(J^T K_x J) is feasible for the same problem, so the optimum is never worse than it.
 
 Damping follows a damping ratio zeta on each joint alone: d_i = 2 zeta sqrt(k_i M_ii), M_ii the joint-space
