@@ -288,7 +288,7 @@ def _plot(results: list[CaseResult], path: Path) -> None:
             series["achieved predicts"].append(1e3 * p.along_force(p.predicted_achieved))
             series["requested predicts"].append(1e3 * p.along_force(p.predicted_requested))
     x = np.arange(len(labels))
-    fig, ax = plt.subplots(figsize=(max(6, 0.9 * len(labels)), 4))
+    fig, ax = plt.subplots(figsize=(max(6, 1.2 * len(labels)), 4))
     for i, (name, values) in enumerate(series.items()):
         ax.bar(x + (i - 1) * 0.27, values, 0.27, label=name)
     ax.set_xticks(x, labels)
