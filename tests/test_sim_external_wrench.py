@@ -9,8 +9,13 @@ import pytest
 from coman_sim_bridge.simulation import Simulation
 
 
-def test_a_push_acts_at_the_link_origin_in_world_axes_until_removed():
-    sim = Simulation()
+@pytest.fixture(scope="module")
+def sim():
+    return Simulation()  # built once (a few seconds); each test starts with a reset
+
+
+def test_a_push_acts_at_the_link_origin_in_world_axes_until_removed(sim):
+    sim.reset()
     m, d = sim.model, sim.data
     body = m.body("RForearm").id
     wrench = np.array([3.0, -2.0, 5.0, 0.1, 0.0, -0.2])
@@ -33,8 +38,8 @@ def test_a_push_acts_at_the_link_origin_in_world_axes_until_removed():
     assert not d.xfrc_applied.any()
 
 
-def test_bad_pushes_are_refused_and_change_nothing():
-    sim = Simulation()
+def test_bad_pushes_are_refused_and_change_nothing(sim):
+    sim.reset()
     for body, wrench, reason in (("nowhere", np.ones(6), "unknown body"), ("world", np.ones(6), "world"),
                                  ("r_wrist", [1.0, np.nan, 0, 0, 0, 0], "6 finite"),
                                  ("r_wrist", [1.0, 2.0], "6 finite")):
