@@ -1,9 +1,11 @@
 """The `coman` command: start the graph, run the headless demo, report.
 
-  coman up     [--mode realtime|lockstep] [--no-ik] [--viewer]   start the graph, show who is alive, Ctrl-C stops
+  coman up     [--mode realtime|lockstep] [--no-ik] [--viewer] [--cartesian-stiffness]
+                                                                  start the graph, show who is alive, Ctrl-C stops
   coman demo   [--video F.mp4] [--bag DIR] [--out DIR] [--no-ik]  the paper's experiment, summary.json + plots
   coman teleop                                                    keyboard teleoperation of a wrist, foot or the CoM
   coman target r_wrist --dx 0.05                                  one reference relative to the current one
+  coman push   [--cases stiff,soft,anisotropic] [--axes x,y,z]    Cartesian stiffness at the wrist, checked by pushing it
 
 Every node runs in its own process with the graph environment of coman_bringup.env.
 """
@@ -55,6 +57,8 @@ def cmd_up(args) -> int:
     stop = _stop_on_signals()
     with Graph(domain, run_dir) as graph:
         start_robot(graph, args.mode, {"viewer": args.viewer}, ik=not args.no_ik)
+        if args.cartesian_stiffness:
+            graph.add_cartesian_stiffness()
         print(f"coman up: domain {domain}, logs in {run_dir / 'logs'}  (Ctrl-C stops everything)")
         last = None
         while not stop["flag"]:
@@ -97,6 +101,12 @@ def cmd_target(args) -> int:
     return run(args.task, offset, args.domain, timeout_s=args.timeout, wait=args.wait)
 
 
+def cmd_push(args) -> int:
+    from coman_bringup.push import run_push
+
+    return run_push(args)
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="coman", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -106,6 +116,8 @@ def main(argv=None) -> int:
     up.add_argument("--viewer", action="store_true", help="open the MuJoCo viewer (needs a desktop)")
     up.add_argument("--no-ik", action="store_true", help="the robot only: bridge and impedance nodes")
     up.add_argument("--restart-ik", action="store_true", help="restart the IK whenever it dies")
+    up.add_argument("--cartesian-stiffness", action="store_true",
+                    help="also start cartesian_stiffness_node (Cartesian stiffness requests, docs/impedance.md)")
     up.add_argument("--domain", type=int, default=None, help="ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID or 0)")
     up.add_argument("--out", default=None, help="where run folders go (default ./out)")
     up.set_defaults(func=cmd_up)
@@ -130,6 +142,11 @@ def main(argv=None) -> int:
     target.add_argument("--wait", action="store_true", help="exit once the tracked reference reached the target")
     target.add_argument("--domain", type=int, default=None, help="ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID or 0)")
     target.set_defaults(func=cmd_target)
+    push = sub.add_parser("push", help="request a Cartesian stiffness at r_wrist, push the wrist, compare deflections")
+    from coman_bringup.push import add_arguments as add_push_arguments
+
+    add_push_arguments(push)
+    push.set_defaults(func=cmd_push)
     args = parser.parse_args(argv)
     return args.func(args)
 
