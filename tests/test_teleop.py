@@ -477,7 +477,9 @@ def test_cmd_vel_moves_the_wrist_at_the_commanded_speed_stops_and_switches_task(
     speed = 0.05
     # 1) r_wrist along +x at 0.05 m/s (50 Hz) for ~1 s of robot time, then /cmd_vel stops
     t_last, gap = _drive(listener, graph, (speed, 0, 0, 0, 0, 0), t0 + 1.0)
-    assert gap < 0.05  # /cmd_vel kept well within the IK's 0.1 s validity
+    # /cmd_vel kept within the IK's 0.1 s validity (robot time; the test process itself may be starved on a
+    # loaded machine: 0.09 s was seen at load 14)
+    assert gap < 0.1, f"the test's own /cmd_vel publisher paused {gap:.3f} s of robot time"
     assert listener.wait_sim(graph, t_last + 0.6)
     ts, ps = listener.series("r_wrist", t0 + 0.3, t_last)  # after the ramp-up (1 m/s^2, jerk-limited)
     v, paced = _paced_velocity(ts, ps)
