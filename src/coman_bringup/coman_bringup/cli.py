@@ -2,6 +2,8 @@
 
   coman up     [--mode realtime|lockstep] [--no-ik] [--viewer]   start the graph, show who is alive, Ctrl-C stops
   coman demo   [--video F.mp4] [--bag DIR] [--out DIR] [--no-ik]  the paper's experiment, summary.json + plots
+  coman fault-test [--cycles N] [--faults ik,limb,bridge,offboard] IK restarts, a cut link, a failed limb, a
+                                                                  bridge restart, the allow-list: a table
   coman teleop                                                    keyboard teleoperation of a wrist, foot or the CoM
   coman target r_wrist --dx 0.05                                  one reference relative to the current one
 
@@ -80,6 +82,12 @@ def cmd_demo(args) -> int:
     return run_demo(args)
 
 
+def cmd_fault_test(args) -> int:
+    from coman_bringup.fault_test import run_fault_test
+
+    return run_fault_test(args)
+
+
 def cmd_teleop(args) -> int:
     from coman_bringup.env import apply_to_this_process
     from coman_bringup.teleop_node import run_keyboard
@@ -114,6 +122,12 @@ def main(argv=None) -> int:
 
     add_arguments(demo)
     demo.set_defaults(func=cmd_demo)
+    faults = sub.add_parser("fault-test", help="the faults the robot must survive, measured (docs/faults.md)",
+                            description="See docs/faults.md.")
+    from coman_bringup.fault_test import add_arguments as fault_arguments
+
+    fault_arguments(faults)
+    faults.set_defaults(func=cmd_fault_test)
     teleop = sub.add_parser("teleop", help="drive a wrist, a foot or the CoM with the keys of this terminal")
     teleop.add_argument("--task", default="r_wrist", choices=("l_wrist", "r_wrist", "l_sole", "r_sole", "com"))
     teleop.add_argument("--frame", default="world", help="frame of the key twists: world or a URDF frame")

@@ -5,6 +5,7 @@ Runs an rclpy node on its own executor thread. Only reads topics: like any user,
 from __future__ import annotations
 
 import threading
+import time
 
 import numpy as np
 import rclpy
@@ -38,7 +39,8 @@ class Recorder:
                     when it arrived, within a few ms of the IK tick that computed it)
       reference_<task>  [t, x y z, qx qy qz qw] of /cartesian/<task>/current_reference
       diagnostics  [t, ticks, failures, tick_p50_us, tick_p99_us, model_us, qp_us] of the 'wbc: cycle' status
-    `latest[key]` keeps the last message of the IK topics (e.g. latest["reference_r_wrist"]).
+    `latest[key]` keeps the last message of the IK topics (e.g. latest["reference_r_wrist"]);
+    `solution_arrivals` the wall time (time.monotonic) each /cartesian/solution arrived (a restart's start-up time).
     """
 
     def __init__(self, domain_id: int, name: str = "coman_recorder", ik_topics: bool = True):
@@ -58,6 +60,7 @@ class Recorder:
             self.node.create_subscription(JointState, f"/impedance/{limb}/command",
                                           lambda m, k=limb: self._on_limb(k, m), qos)
         self.latest: dict[str, object] = {}
+        self.solution_arrivals: list[float] = []
         if ik_topics:
             self.node.create_subscription(JointState, "/cartesian/solution", self._on_solution, qos)
             self.node.create_subscription(PointStamped, "/cartesian/com_position", self._on_com, qos)
@@ -107,6 +110,8 @@ class Recorder:
     def _on_solution(self, msg: JointState):
         self.latest["solution"] = msg
         if len(msg.position) == self.desc.n_joints:
+            with self._lock:
+                self.solution_arrivals.append(time.monotonic())
             self._append("solution", np.concatenate(([stamp_s(msg)], msg.position)))
 
     def _on_com(self, msg: PointStamped):
@@ -144,6 +149,14 @@ class Recorder:
             rows = list(self.series.get(key, ()))
         return np.array(rows) if rows else np.zeros((0, 1))
 
+    def counts(self) -> dict[str, int]:
+        """Rows recorded so far per series: a mark from which `since` reads (a phase, a robot session)."""
+        with self._lock:
+            return {k: len(v) for k, v in self.series.items()}
+
+    def since(self, counts: dict[str, int]) -> "RecordedSince":
+        return RecordedSince(self, counts)
+
     def wait_for(self, predicate, timeout_s: float, poll_s: float = 0.02) -> bool:
         import time
 
@@ -160,3 +173,16 @@ class Recorder:
         self.executor.shutdown()
         self.node.destroy_node()
         rclpy.try_shutdown(context=self.context)
+
+
+class RecordedSince:
+    """The rows a Recorder recorded after `counts` (Recorder.counts()), with the Recorder's `array`/`keys`."""
+
+    def __init__(self, rec: Recorder, counts: dict[str, int]):
+        self._rec, self._counts = rec, dict(counts)
+
+    def array(self, key) -> np.ndarray:
+        return self._rec.array(key)[self._counts.get(key, 0):]
+
+    def keys(self) -> list[str]:
+        return self._rec.keys()

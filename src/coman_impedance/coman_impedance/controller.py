@@ -54,6 +54,12 @@ class LimbImpedance:
         self._tau_at_start = np.zeros(n)
         self._tau = np.zeros(n)
 
+    def restart(self) -> None:
+        """A new robot session: start again as at the node's start (hold the measured posture; the torque ramp
+        re-armed, which a restart from robot time 0 skips, as a first start does)."""
+        self.setpoint.restart()
+        self._start_time = None
+
     def set_gain(self, joint: str, stiffness: float | None = None, damping: float | None = None) -> None:
         k = self.joint_names.index(joint)
         if stiffness is not None:

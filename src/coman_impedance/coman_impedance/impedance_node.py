@@ -6,6 +6,7 @@ bridge's lockstep protocol matches on it).
 """
 from __future__ import annotations
 
+import time
 
 import numpy as np
 from geometry_msgs.msg import WrenchStamped
@@ -24,6 +25,7 @@ from coman_impedance.setpoint import SetpointHold
 from coman_impedance.stance import FOOT_FT_SENSORS
 from coman_ros.joint_state import JointStateReader, make_joint_state
 from coman_ros.params import check_choice, declare
+from coman_ros.robot_clock import RobotClock
 from coman_ros.run import run_node
 from coman_ros.throttle import ThrottledLogger
 
@@ -68,6 +70,8 @@ class ImpedanceNode(Node):
         self._joint_states = JointStateReader(desc.joint_names, fields=("position", "velocity", "effort"))
         self._command = make_joint_state(joints)
         self._setpoint_state = self.controller.setpoint.state
+        self._robot_clock = RobotClock()
+        self.create_timer(0.25, self._check_silence)
         self._publisher = self.create_publisher(JointState, f"/impedance/{limb}/command", QOS)
         self.create_subscription(JointState, "/joint_states", self._on_joint_state, QOS)
         self.create_subscription(JointState, "/cartesian/solution", self._on_solution, QOS)
@@ -139,8 +143,9 @@ class ImpedanceNode(Node):
         stamp = msg.header.stamp
         values = self._joint_states.values
         controller = self.controller
-        tau = controller.step(values["position"], values["velocity"], stamp.sec + 1e-9 * stamp.nanosec,
-                              values["effort"])
+        now = stamp.sec + 1e-9 * stamp.nanosec
+        self._observe_clock(now)
+        tau = controller.step(values["position"], values["velocity"], now, values["effort"])
         if not np.isfinite(tau).all():  # cannot happen with validated inputs; a NaN must never reach a motor
             self._warn.warn("nan", f"non-finite torque {tau.tolist()}; command withheld")
             return
@@ -152,6 +157,24 @@ class ImpedanceNode(Node):
         self._publisher.publish(command)
         if controller.setpoint.state != self._setpoint_state:
             self._log_setpoint_change(controller.setpoint.state)
+
+    def _observe_clock(self, now: float) -> None:
+        """The robot's clock going back after a silence is a new robot session: start again as at start-up."""
+        previous = self._robot_clock.latest
+        restarted, gap = self._robot_clock.observe(now, time.monotonic())
+        if restarted:
+            self.controller.restart()
+            self.get_logger().warning(
+                f"/joint_states back after {gap:.1f} s with the robot's clock at {now:.3f} s (was {previous:.3f} s): "
+                "the robot restarted; holding its measured posture until new solutions arrive")
+        elif gap >= self._robot_clock.restart_silence_s:
+            self.get_logger().info(f"/joint_states back after {gap:.1f} s at t = {now:.3f} s; resuming")
+
+    def _check_silence(self) -> None:
+        if self._robot_clock.went_silent(time.monotonic()):
+            self.get_logger().warning(
+                f"no /joint_states for {self._robot_clock.restart_silence_s:g} s (the bridge or its link is down): "
+                "no commands until they return; the setpoint is kept")
 
     def _log_setpoint_change(self, state: str) -> None:
         self._setpoint_state = state

@@ -36,6 +36,12 @@ class SetpointHold:
             self.q_desired[:] = q_measured
             self.state = self.MEASURED
 
+    def restart(self) -> None:
+        """A new robot session (the robot restarted): forget the setpoint, hold the next measured posture."""
+        self.qdot_desired[:] = 0.0
+        self._solution_time = 0.0
+        self.state = self.WAITING
+
     def update_time(self, now: float) -> None:
         """Advance to the robot's time `now` (s): a solution older than the timeout stops moving the setpoint."""
         if now < self._solution_time:  # the clock restarted (a new simulation): count from here

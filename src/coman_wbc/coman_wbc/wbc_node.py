@@ -32,6 +32,7 @@ from std_msgs.msg import Float64MultiArray
 from coman_description import LIMBS, build_pinocchio_model, load_description
 from coman_ros.joint_state import JointStateReader, make_joint_state
 from coman_ros.params import check_choice, declare
+from coman_ros.robot_clock import RobotClock
 from coman_ros.run import run_node
 from coman_ros.throttle import ThrottledLogger
 from coman_wbc.base_estimation import BaseEstimator
@@ -74,14 +75,10 @@ class WbcNode(Node):
 
         qos = QoSProfile(depth=1)
         self.joint_reader = JointStateReader(self.desc.joint_names)
-        self.seed_reader = JointStateReader(self.desc.joint_names, require_all=False, fields=("position",))
         self.imu_quat: np.ndarray | None = None
         self.create_subscription(JointState, "/joint_states", self._on_joint_states, qos)
         self.create_subscription(Imu, "/imu/data", self._on_imu, qos)
-        self._seed_subs = [
-            self.create_subscription(JointState, f"/impedance/{limb}/command", self._on_limb_command, qos)
-            for limb in LIMBS
-        ]
+        self._subscribe_seeds()
         for task in CARTESIAN_TOPICS + ("com",):
             self.create_subscription(PoseStamped, f"/cartesian/{task}/reference",
                                      lambda m, t=task: self._on_reference(t, m), QoSProfile(depth=10))
@@ -99,6 +96,8 @@ class WbcNode(Node):
 
         self.started = False
         self.start_wall = time.monotonic()
+        self.robot_clock = RobotClock()
+        self.create_timer(0.25, self._check_silence)
         self.sim_time = 0.0
         self.next_tick = None
         self.last_tick_time = 0.0
@@ -228,12 +227,46 @@ class WbcNode(Node):
         if err:
             self.log.warn("seed", f"limb command rejected for seeding: {err}")
 
+    def _subscribe_seeds(self) -> None:
+        """The limbs' commands, until seeded: what they hold is where q_d starts."""
+        self.seed_reader = JointStateReader(self.desc.joint_names, require_all=False, fields=("position",))
+        qos = QoSProfile(depth=1)
+        self._seed_subs = [
+            self.create_subscription(JointState, f"/impedance/{limb}/command", self._on_limb_command, qos)
+            for limb in LIMBS
+        ]
+
+    def _observe_clock(self, now: float) -> None:
+        """The robot's clock going back after a silence is a new robot session (the bridge restarted): seed again
+        from what the limbs hold then (they hold their measured posture), as at start-up. A silence without the
+        clock going back (a cut link, a stalled bridge) just resumes from q_d, which the limbs held meanwhile."""
+        previous = self.robot_clock.latest
+        restarted, gap = self.robot_clock.observe(now, time.monotonic())
+        if restarted and self.started:
+            self.started = False
+            self.ramping = True
+            self.velocity_expiry.clear()
+            self.start_wall = time.monotonic()
+            self._subscribe_seeds()
+            self.get_logger().warning(
+                f"/joint_states back after {gap:.1f} s with the robot's clock at {now:.3f} s (was {previous:.3f} s): "
+                "the robot restarted; seeding again from the limbs' setpoints (targets = the present poses)")
+        elif gap >= self.robot_clock.restart_silence_s:
+            self.get_logger().info(f"/joint_states back after {gap:.1f} s at t = {now:.3f} s; resuming from q_d")
+
+    def _check_silence(self) -> None:
+        if self.robot_clock.went_silent(time.monotonic()):
+            self.get_logger().warning(
+                f"no /joint_states for {self.robot_clock.restart_silence_s:g} s (the bridge or the link is down): not "
+                "ticking; q_d is kept for when they return")
+
     def _on_joint_states(self, msg: JointState):
         err = self.joint_reader.read(msg)
         if err:
             self.log.warn("joint_states", f"/joint_states rejected: {err}")
             return
         self.sim_time = _stamp_s(msg.header.stamp)
+        self._observe_clock(self.sim_time)
         if not self.started:
             self._try_start()
             return

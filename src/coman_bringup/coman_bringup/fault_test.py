@@ -1,0 +1,810 @@
+"""`coman fault-test`: the faults the paper's decentralised impedance must survive, measured (docs/faults.md).
+
+  ik        kill -9 of the IK during teleoperated wrist motion and a restart, `--cycles` times: falls, pelvis drop,
+            jump of the desired joints across the restart (against the setpoints the limbs held), the restarted
+            process's time to its first desired joints (and where it goes), tracking after the resume
+  limb      kill -9 of the right arm's impedance node: the bridge's watchdog damping delay (robot time), the rest
+            standing; the restart's largest torque step
+  bridge    kill -9 of the bridge (the robot's hardware stand-in) for a while, and a new one from t = 0: the
+            impedance nodes and the IK notice, wait, and start again from the robot's measured posture
+  offboard  the IK on another host (a network namespace on a veth link, unicast discovery), the link cut for
+            `--cuts` seconds; then the allow-list: a third host on the same link publishing desired joints and
+            references reaches no robot node (needs root and `ip netns`; otherwise skipped, and said so)
+All scenarios run the real graph in lockstep mode (deterministic on a loaded machine; the bridge waits for the
+limbs only, never for the IK). Prints one table, writes out/<run>/fault_summary.json and plots.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import random
+import re
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from coman_bringup.demo import REF_TIMEOUT_S, Demo, DemoError, Timing
+
+FAULTS = ("ik", "limb", "bridge", "offboard")
+# the IK's reference filter as the demo runs it (slow CoM), and the robot's limits the table checks against
+IK_PARAMS = {"max_com_velocity": 0.05, "max_com_acceleration": 0.1}
+
+
+@dataclass
+class Limits:
+    pelvis_drop_mm: float = 10.0
+    restart_jump_rad: float = 1e-3
+    ik_startup_s: float = 1.5
+    damping_delay_s: float = 0.020
+    link_resume_s: float = 1.0
+
+
+@dataclass
+class IkCycle:
+    """One kill/restart cycle of the IK [robot time s unless said]."""
+    motion_s: float = 0.4  # teleop motion before the kill
+    dead_s: float = 1.0  # the IK stays dead this long (the robot on its impedance nodes alone)
+    resume_s: float = 1.0  # teleop motion after the first new solution; tracking measured in its second half
+    wrist_speed: float = 0.04  # [m/s] on /cartesian/r_wrist/velocity_reference, alternating direction per cycle
+
+
+def _stamp(msg) -> float:
+    return msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+
+
+class FaultRun(Demo):
+    """The demo's waits and commands (robot-time waits, events, references), plus the wrist teleop twist."""
+
+    def __init__(self, graph, rec, run_dir: Path, stop: dict, out=print):
+        from geometry_msgs.msg import PoseStamped, TwistStamped
+        from rclpy.qos import QoSProfile
+
+        super().__init__(graph, rec, Timing(), run_dir, stop, out)
+        qos = QoSProfile(depth=10)
+        self._TwistStamped = TwistStamped
+        self.wrist_velocity = rec.node.create_publisher(TwistStamped, "/cartesian/r_wrist/velocity_reference", qos)
+        self.refs["r_wrist"] = rec.node.create_publisher(PoseStamped, "/cartesian/r_wrist/reference", qos)
+
+    def wrist_twist(self, vx: float) -> None:
+        msg = self._TwistStamped()
+        msg.header.frame_id = "world"
+        msg.twist.linear.x = float(vx)
+        self.wrist_velocity.publish(msg)
+
+    def teleop(self, vx: float):
+        """An `every` callback: the operator's twist at 50 Hz of robot time."""
+        state = {"next": -1.0}
+
+        def push(now):
+            if now >= state["next"] or now < state["next"] - 1.0:  # (a new robot session restarts the clock)
+                state["next"] = now + 0.02
+                self.wrist_twist(vx)
+        return push
+
+    def wait_ik_running(self, after: float = -1.0) -> None:
+        self.wait(cond=lambda: self.latest_ref("r_wrist", after) is not None and "solution" in self.rec.latest,
+                  timeout_s=60.0, what="the IK's first outputs")
+
+    def held_setpoints(self) -> np.ndarray:
+        """The desired joints the limbs hold now (their latest commands), in the project's joint order."""
+        from coman_description import LIMBS
+
+        q = np.zeros(self.rec.desc.n_joints)
+        for limb in LIMBS:
+            idx = self.rec.desc.limb_index(limb)
+            q[idx] = self.rec.array(f"limb_{limb}")[-1, 1:1 + len(idx)]
+        return q
+
+    def pelvis_z(self) -> float:
+        return float(self.rec.array("odom")[-1, 3])
+
+
+def start_graph(graph, rec, ik: bool = True):
+    """The robot (bridge + five impedance nodes, lockstep) and the IK, running."""
+    from coman_bringup.cli import start_robot
+
+    start_robot(graph, "lockstep", ik=ik, ik_params=IK_PARAMS)
+    if not rec.wait_for(lambda: rec.latest_joint_stamp > 0.0 or not all(graph.status().values()), 120.0) \
+            or rec.latest_joint_stamp <= 0.0:
+        raise DemoError(f"the simulation did not start; see {graph.run_dir / 'logs'}")
+
+
+# ---------------------------------------------------------------------------------------------- the IK restarts
+LOG_LINE = re.compile(r"\[(?:INFO|WARN|ERROR)\] \[(\d+\.\d+)\] \[wbc\]: (.*)")
+
+
+def startup_phases(log_path: Path, since_epoch: float, process_epoch: float, first_epoch: float) -> dict:
+    """Where a restarted IK's start-up went, from its log lines' wall stamps: process start -> node constructed
+    (Python, imports, model, rclpy, node), -> seeded (discovery, the limbs' setpoints), -> first solution received."""
+    constructed = seeded = None
+    for line in log_path.read_text(errors="replace").splitlines():
+        m = LOG_LINE.search(line)
+        if not m or float(m.group(1)) < since_epoch:
+            continue
+        t, text = float(m.group(1)), m.group(2)
+        if constructed is None and text.startswith("wbc: stack"):
+            constructed = t
+        elif seeded is None and text.startswith("seeded q_d"):
+            seeded = t
+    if constructed is None or seeded is None:
+        return {}
+    return {"start_to_node_s": constructed - process_epoch, "node_to_seeded_s": seeded - constructed,
+            "seeded_to_first_solution_s": first_epoch - seeded}
+
+
+def ik_restart_cycle(run: FaultRun, k: int, cfg: IkCycle) -> dict:
+    rec, graph = run.rec, run.graph
+    desc = rec.desc
+    arm = desc.limb_index("right_arm")
+    push = run.teleop(cfg.wrist_speed * (1.0 if k % 2 == 0 else -1.0))
+    start = run.now
+    run.wait(until=start + cfg.motion_s, every=push)
+    z0 = run.pelvis_z()
+    at_kill = rec.counts()
+    run.dead_ok.add("wbc")
+    graph.nodes["wbc"].kill()
+    run.event(f"cycle {k + 1}: kill -9 wbc", mark=f"kill_{k}")
+    t_kill = run.now
+    run.wait(until=t_kill + cfg.dead_s, every=push)
+    held = run.held_setpoints()
+    n_before = rec.count("solution")
+    epoch, mono = time.time(), time.monotonic()  # log lines carry wall (epoch) stamps
+
+    def to_epoch(t_monotonic):
+        return epoch + (t_monotonic - mono)
+
+    node = graph.restart("wbc")
+    run.dead_ok.discard("wbc")
+    run.event(f"cycle {k + 1}: restart wbc", mark=f"restart_{k}")
+    run.wait(cond=lambda: rec.count("solution") > n_before, every=push, timeout_s=REF_TIMEOUT_S,
+             what="a /cartesian/solution from the restarted IK")
+    first = rec.array("solution")[n_before]
+    startup = rec.solution_arrivals[n_before] - node.started_at
+    t_first = float(first[0])
+    run.wait(until=t_first + cfg.resume_s, every=push)
+    run.wrist_twist(0.0)
+    window = rec.since(at_kill)
+    odom = window.array("odom")
+    errors = rec.array("error_r_wrist")
+    late = errors[(errors[:, 0] >= t_first + 0.5 * cfg.resume_s) & (errors[:, 0] <= t_first + cfg.resume_s)]
+    cmd, js = rec.array("limb_right_arm"), rec.array("joint_states")
+    tracking = np.nan
+    sel = (cmd[:, 0] >= t_first + 0.5 * cfg.resume_s) & (cmd[:, 0] <= t_first + cfg.resume_s)
+    if sel.any():
+        k_js = np.clip(np.searchsorted(js[:, 0], cmd[sel, 0]), 0, len(js) - 1)
+        tracking = float(np.abs(cmd[sel, 1:1 + len(arm)] - js[k_js][:, 1 + arm]).max())
+    return {
+        "cycle": k + 1,
+        "pelvis_drop_mm": 1e3 * (z0 - float(odom[:, 3].min())) if len(odom) else np.nan,
+        "restart_jump_rad": float(np.abs(first[1:] - held).max()),
+        "ik_startup_s": startup,
+        "ik_down_s": t_first - t_kill,
+        "r_wrist_task_error_mm": 1e3 * float(np.linalg.norm(late[:, 1:4], axis=1).max()) if len(late) else np.nan,
+        "r_arm_tracking_mrad": 1e3 * tracking,
+        **startup_phases(node.log_path, epoch, to_epoch(node.started_at), to_epoch(rec.solution_arrivals[n_before])),
+    }
+
+
+IMPORT_PROBE = """
+import time
+t0 = time.perf_counter()
+import rclpy
+t1 = time.perf_counter()
+import pinocchio
+t2 = time.perf_counter()
+import coman_wbc.wbc_node
+t3 = time.perf_counter()
+print(t1 - t0, t2 - t1, t3 - t2)
+"""
+
+
+def import_times(env: dict) -> dict:
+    """A fresh interpreter's import times [s] of the IK's heavy modules, and the bare interpreter start."""
+    start = time.monotonic()
+    subprocess.run([sys.executable, "-c", "pass"], env=env, check=True)
+    bare = time.monotonic() - start
+    out = subprocess.run([sys.executable, "-c", IMPORT_PROBE], env=env, check=True, capture_output=True, text=True)
+    rclpy_s, pinocchio_s, node_s = (float(v) for v in out.stdout.split())
+    return {"python_start_s": bare, "import_rclpy_s": rclpy_s, "import_pinocchio_s": pinocchio_s,
+            "import_wbc_node_rest_s": node_s}
+
+
+def run_ik_restarts(run: FaultRun, cycles: int, cfg: IkCycle) -> dict:
+    run.wait_ik_running()
+    run.hold_for(0.5)
+    rows = [ik_restart_cycle(run, k, cfg) for k in range(cycles)]
+    return {"cycles": rows}
+
+
+# ---------------------------------------------------------------------------------------------- a limb fails
+def run_limb_failure(run: FaultRun, limb: str = "right_arm", dead_s: float = 1.0, after_s: float = 1.0) -> dict:
+    """kill -9 of `limb`'s impedance node, `dead_s` of robot time, a restart: the watchdog's damping delay and the
+    restart's torque steps (as tests/test_graph_standing.py checks them)."""
+    from coman_bringup.scenario import joint_series, limb_series
+    from coman_sim_bridge.watchdog import damping_gains
+
+    rec, graph, desc = run.rec, run.graph, run.rec.desc
+    name = f"impedance_{limb}"
+    idx = desc.limb_index(limb)
+    run.hold_for(0.5)
+    run.dead_ok.add(name)
+    graph.nodes[name].kill()
+    run.event(f"kill -9 {name}", mark="limb_kill")
+    run.hold_for(dead_s)
+    restart_at = run.now
+    graph.restart(name)
+    run.dead_ok.discard(name)
+    run.event(f"restart {name}", mark="limb_restart")
+    run.hold_for(after_s)
+    t, q, qdot, tau = joint_series(rec)
+    cmd_t, _, cmd_tau = limb_series(rec, limb)
+    last_command = cmd_t[cmd_t <= restart_at].max()
+    damping = damping_gains(desc, 0.001)[idx]
+    consecutive = np.abs(np.diff(t) - 0.001) < 1e-6  # tau at step k comes from the velocity of step k-1
+    expected = -damping * qdot[:-1, idx]
+    on_damping = np.all(np.abs(tau[1:, idx] - expected) <= 1e-6 + 1e-3 * np.abs(expected), axis=1)
+    damped = t[1:][(t[1:] > last_command + 1e-9) & consecutive & on_damping]
+    first_new = cmd_t[cmd_t > restart_at].min() if (cmd_t > restart_at).any() else np.nan
+    window = (t >= first_new - 0.05) & (t <= first_new + 0.5)
+    steps = np.abs(np.diff(tau[window][:, idx], axis=0)).max() if window.sum() > 1 else np.nan
+    return {"limb": limb, "damping_delay_s": float(damped[0] - last_command) if len(damped) else np.nan,
+            "restart_torque_step_Nm": float(steps), "limb_gravity_torque_Nm": float(np.abs(cmd_tau[-1]).max()),
+            "first_command_after_restart_s": float(first_new - restart_at)}
+
+
+# ---------------------------------------------------------------------------------------------- the bridge restarts
+def _logged(graph, names, text: str) -> dict:
+    return {n: graph.nodes[n].log_path.read_text(errors="replace").count(text) for n in names}
+
+
+def run_bridge_restart(run: FaultRun, down_s: float = 2.0, wrist_dx: float = 0.05, after_s: float = 1.5) -> dict:
+    """The wrist moved (so the held setpoints are not the homing posture), kill -9 of the bridge, `down_s` of wall
+    time, a new bridge from t = 0: what the limbs and the IK command in the new robot session."""
+    from coman_bringup.demo import _pose_xyz
+    from coman_bringup.report import stand_summary
+    from coman_description import LIMBS
+
+    rec, graph, desc = run.rec, run.graph, run.rec.desc
+    run.wait_ik_running()
+    ref = run.latest_ref("r_wrist")
+    target = _pose_xyz(ref) + [wrist_dx, 0.0, 0.0]
+    run.send_pose("r_wrist", target, ref.pose.orientation)
+    run.event(f"r_wrist +{100 * wrist_dx:.0f} cm (/cartesian/r_wrist/reference)")
+    run.wait_arrived("r_wrist", target, "the wrist 5 cm forward")
+    run.hold_for(0.5)
+    held_before = run.held_setpoints()
+    t_kill = run.now
+    run.dead_ok.add("sim_bridge")
+    graph.nodes["sim_bridge"].kill()
+    run.event("kill -9 sim_bridge", mark="bridge_kill")
+    deadline = time.monotonic() + down_s
+    while time.monotonic() < deadline:
+        dead = [n for n, ok in graph.status().items() if not ok and n != "sim_bridge"]
+        if dead:
+            raise DemoError(f"{', '.join(dead)} died while the bridge was down")
+        time.sleep(0.05)
+    others = [n for n in graph.nodes if n != "sim_bridge"]
+    silent_logged = _logged(graph, others, "no /joint_states for")
+    at_restart = rec.counts()
+    n_solutions = rec.count("solution")
+    graph.restart("sim_bridge")
+    run.dead_ok.discard("sim_bridge")
+    if not rec.wait_for(lambda: rec.latest_joint_stamp < t_kill - 0.5, 120.0):
+        raise DemoError("the new bridge's /joint_states never came")
+    run.event("new bridge: the robot's clock from 0", mark="bridge_restart")
+    run.wait(cond=lambda: any(s[0] < t_kill for s in rec.array("solution")[n_solutions:]), timeout_s=30.0,
+             what="the IK's first solution in the new robot session")
+    new = rec.since(at_restart)
+    first_solution = new.array("solution")[0]
+    n_refs = at_restart.get("reference_r_wrist", 0)
+    run.wait(cond=lambda: rec.count("reference_r_wrist") > n_refs, timeout_s=30.0,
+             what="the IK's references in the new session")
+    new_ref = run.latest_ref("r_wrist")
+    target = _pose_xyz(new_ref) + [0.03, 0.0, 0.0]
+    run.send_pose("r_wrist", target, new_ref.pose.orientation)
+    run.event("new session: r_wrist +3 cm")
+    run.wait_arrived("r_wrist", target, "the wrist 3 cm forward in the new session")
+    run.hold_for(after_s)
+    js = new.array("joint_states")
+    q0 = js[0, 1:1 + desc.n_joints]
+    first_commands, hold_error, old_vs_new = {}, 0.0, 0.0
+    for limb in LIMBS:
+        idx = desc.limb_index(limb)
+        cmd = new.array(f"limb_{limb}")
+        first_commands[limb] = cmd[0, 1:1 + len(idx)]
+        hold_error = max(hold_error, float(np.abs(cmd[0, 1:1 + len(idx)] - q0[idx]).max()))
+        old_vs_new = max(old_vs_new, float(np.abs(held_before[idx] - q0[idx]).max()))
+    held_new = np.concatenate([first_commands[limb] for limb in LIMBS])
+    order = np.concatenate([desc.limb_index(limb) for limb in LIMBS])
+    held = np.zeros(desc.n_joints)
+    held[order] = held_new
+    effort = slice(1 + 2 * desc.n_joints, 1 + 3 * desc.n_joints)
+    # held at t = 0 the effort is the zero torque of no step yet, as at any start: steps only; compared with the
+    # first session's start over the same robot time (the robot settling on the floor, as after any start)
+    tau = js[js[:, 0] > 0.0, effort]
+    first = rec.array("joint_states")[:at_restart["joint_states"]]
+    first = first[(first[:, 0] > 0.0) & (first[:, 0] <= js[-1, 0])]
+    summary = stand_summary(new, wall_time_s=1.0)
+    alive = graph.status()
+    return {
+        "all_alive": all(alive.values()),
+        "silence_logged": silent_logged,
+        "restart_logged": _logged(graph, others, "the robot restarted"),
+        "first_command_vs_measured_rad": hold_error,
+        "old_setpoints_vs_new_posture_rad": old_vs_new,
+        "ik_first_solution_jump_rad": float(np.abs(first_solution[1:] - held).max()),
+        "max_torque_step_Nm": float(np.abs(np.diff(tau, axis=0)).max()),
+        "first_start_max_torque_step_Nm": float(np.abs(np.diff(first[:, effort], axis=0)).max()),
+        "fell": summary["fell"],
+        "pelvis_drop_mm": summary["pelvis_height_drop_mm"],
+        "new_session_sim_s": summary["sim_time_s"],
+    }
+
+
+# ---------------------------------------------------------------------------------------------- the offboard IK
+class Probe:
+    """A subscriber in the robot's namespace counting what the impostor sends (its own context and thread)."""
+
+    def __init__(self, domain_id: int):
+        import threading
+
+        import rclpy
+        from geometry_msgs.msg import PoseStamped
+        from sensor_msgs.msg import JointState
+
+        from coman_bringup.impostor import MARK
+        from coman_ros.run import make_executor
+
+        self.context = rclpy.context.Context()
+        rclpy.init(context=self.context, domain_id=domain_id)
+        self.node = rclpy.create_node("robot_probe", context=self.context)
+        self.counts = {"solution": 0, "reference": 0}
+        self.names_seen: set[str] = set()
+
+        def on_solution(msg):
+            if msg.header.frame_id == MARK:
+                self.counts["solution"] += 1
+
+        def on_reference(msg):  # nobody else sends wrist references while the probe listens
+            self.counts["reference"] += 1
+
+        self.node.create_subscription(JointState, "/cartesian/solution", on_solution, 10)
+        self.node.create_subscription(PoseStamped, "/cartesian/r_wrist/reference", on_reference, 10)
+        self.executor = make_executor(self.context)
+        self.executor.add_node(self.node)
+        self._running = True
+        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self._thread.start()
+
+    def _spin(self):
+        import rclpy
+
+        next_names = 0.0
+        while self._running and rclpy.ok(context=self.context):
+            self.executor.spin_once(timeout_sec=0.05)
+            if time.monotonic() >= next_names:
+                next_names = time.monotonic() + 0.2
+                self.names_seen.update(self.node.get_node_names())
+
+    def reset(self):
+        self.counts = {"solution": 0, "reference": 0}
+        self.names_seen = set()
+
+    def close(self):
+        import rclpy
+
+        self._running = False
+        self._thread.join(timeout=2.0)
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+
+def link_cut(run: FaultRun, link, cut_s: float, k: int) -> dict:
+    """The IK's link down for `cut_s` of wall time during teleoperated motion, then up again."""
+    rec = run.rec
+    push = run.teleop(0.02 * (1.0 if k % 2 == 0 else -1.0))
+    run.wait(until=run.now + 0.5, every=push)
+    z0, at_cut = run.pelvis_z(), rec.counts()
+    t_cut = run.now
+    held = run.held_setpoints()
+    link.cut("ik")
+    run.event(f"link to the IK host down for {cut_s:g} s (wall)", mark=f"cut_{k}")
+    wall_cut = time.monotonic()
+    while time.monotonic() - wall_cut < cut_s:
+        dead = [n for n, ok in run.graph.status().items() if not ok]
+        if dead:
+            raise DemoError(f"{', '.join(dead)} died during the cut")
+        push(run.now)
+        time.sleep(0.005)
+    link.restore("ik")
+    wall_up, t_up, n_up = time.monotonic(), run.now, rec.count("solution")
+    run.event("link up", mark=f"up_{k}")
+
+    def resumed():
+        s = rec.array("solution")[n_up:]
+        hits = np.flatnonzero(s[:, 0] > t_cut + 0.05) if len(s) else []
+        return n_up + int(hits[0]) if len(hits) else None
+
+    run.wait(cond=lambda: resumed() is not None, every=push, timeout_s=REF_TIMEOUT_S,
+             what="a solution computed after the link came back")
+    j = resumed()
+    first = rec.array("solution")[j]
+    run.wait(until=float(first[0]) + 1.0, every=push)
+    run.wrist_twist(0.0)
+    window = rec.since(at_cut)
+    odom, stamps = window.array("odom"), window.array("solution")[:, 0]
+    errors = rec.array("error_r_wrist")
+    late = errors[(errors[:, 0] >= first[0] + 0.5) & (errors[:, 0] <= first[0] + 1.0)]
+    return {"cut_s": cut_s, "robot_time_without_ik_s": float(np.diff(stamps).max()) if len(stamps) > 1 else np.nan,
+            "cut_robot_time_s": t_up - t_cut,
+            "resume_after_link_up_s": rec.solution_arrivals[j] - wall_up,
+            "resume_robot_time_s": float(first[0]) - t_up,
+            "resume_jump_rad": float(np.abs(first[1:] - held).max()),
+            "pelvis_drop_mm": 1e3 * (z0 - float(odom[:, 3].min())),
+            "r_wrist_task_error_mm": 1e3 * float(np.linalg.norm(late[:, 1:4], axis=1).max()) if len(late) else np.nan}
+
+
+def _impostor(run: FaultRun, link, probe: Probe, seconds: float, env: dict, tag: str) -> dict:
+    from coman_bringup.processes import NodeProcess
+
+    probe.reset()
+    argv = link.exec_prefix("other") + [sys.executable, "-m", "coman_bringup.impostor", f"{seconds:g}"]
+    node = NodeProcess(tag, argv, env, run.run_dir / "logs" / f"{tag}.log").start()
+    node.proc.wait(timeout=seconds + 60.0)
+    node.stop()
+    matched = re.search(r"at most (\d+) subscriber", node.log_path.read_text(errors="replace"))
+    return {"probe_received_solutions": probe.counts["solution"], "probe_received_references": probe.counts["reference"],
+            "impostor_seen_by_probe": "impostor" in probe.names_seen,
+            "impostor_matched_subscribers": int(matched.group(1)) if matched else None}
+
+
+def allow_list_check(run: FaultRun, link, probe: Probe, env_other: dict, seconds: float = 5.0) -> dict:
+    """The third host publishes desired joints and a wrist reference, naming both the robot's and the IK's
+    addresses as its static peers (the worst case: it knows them). With the allow-list nothing arrives; then,
+    the robot's nodes stopped, the same with the allow-list off (the probe does see an impostor that gets in)."""
+    from coman_bringup.demo import _pose_xyz
+    from coman_bringup.impostor import OFFSET_RAD
+    from coman_description import LIMBS
+
+    rec, desc = run.rec, run.rec.desc
+    run.hold_for(0.3)
+    ref_before = _pose_xyz(run.latest_ref("r_wrist"))
+    at = rec.counts()
+    on = _impostor(run, link, probe, seconds, env_other, "impostor")
+    window = rec.since(at)
+    impostor_q = desc.home + OFFSET_RAD
+    closest, drift = np.inf, 0.0
+    for limb in LIMBS:
+        idx = desc.limb_index(limb)
+        cmd = window.array(f"limb_{limb}")[:, 1:1 + len(idx)]
+        closest = min(closest, float(np.abs(cmd - impostor_q[idx]).max(axis=1).min()))
+        drift = max(drift, float(np.abs(cmd - cmd[0]).max()))
+    on.update({"limb_setpoint_drift_rad": drift, "limb_setpoints_closest_to_impostor_rad": closest,
+               "r_wrist_reference_moved_mm": 1e3 * float(np.linalg.norm(_pose_xyz(run.latest_ref("r_wrist"))
+                                                                      - ref_before)),
+               "all_alive": all(run.graph.status().values())})
+    run.graph.stop_all()
+    link.allow_all("robot")
+    link.allow_all("ik")
+    off = _impostor(run, link, probe, min(seconds, 4.0), env_other, "impostor_control")
+    return {"allow_list_on": on, "allow_list_off_control": off}
+
+
+def offboard_child(spec: dict) -> int:
+    """In the robot's namespace: the robot and a probe here, the IK on its host; the cuts; the allow-list."""
+    from coman_bringup.env import apply_to_this_process, graph_env
+    from coman_bringup.netns import Link
+    from coman_bringup.processes import Graph, NodeProcess, node_argv
+    from coman_bringup.recorder import Recorder
+
+    run_dir, domain = Path(spec["run_dir"]), int(spec["domain"])
+    link = Link(spec["hosts"], tag=spec["tag"], build=False)
+    apply_to_this_process(domain, run_dir / "ros_logs")
+    result: dict = {"cuts": []}
+    stop = {"flag": False}
+    with Graph(domain, run_dir) as graph:
+        rec = Recorder(domain)
+        probe = Probe(domain)
+        run = FaultRun(graph, rec, run_dir, stop)
+        try:
+            start_graph(graph, rec, ik=False)
+            env_ik = graph_env(domain, run_dir / "ros_logs", base={**graph.env,
+                                                                  "ROS_STATIC_PEERS": link.address["robot"]})
+            argv = link.exec_prefix("ik") + node_argv("wbc_node", ("wbc.yaml",), IK_PARAMS, name="wbc")
+            graph.nodes["wbc"] = NodeProcess("wbc", argv, env_ik, run_dir / "logs" / "wbc.log").start()
+            run.wait_ik_running()
+            run.event("IK on its own host, over the link")
+            for k, cut in enumerate(spec["cuts"]):
+                result["cuts"].append(link_cut(run, link, float(cut), k))
+            if spec.get("allow_list", True):
+                env_other = graph_env(domain, run_dir / "ros_logs", base={
+                    **graph.env, "ROS_STATIC_PEERS": f"{link.address['robot']};{link.address['ik']}"})
+                result["allow_list"] = allow_list_check(run, link, probe, env_other)
+        except DemoError as exc:
+            result["error"] = str(exc)
+            print(f"coman fault-test (offboard): {exc}", flush=True)
+        finally:
+            graph.stop_all()
+            probe.close()
+            rec.close()
+    Path(spec["result"]).write_text(json.dumps(result, indent=1, default=float))
+    return 0 if "error" not in result else 1
+
+
+def run_offboard(run_dir: Path, domain: int, cuts, allow_list: bool = True, out=print) -> dict:
+    """Build the link (netns), run `offboard_child` in the robot's namespace, delete the link."""
+    from coman_bringup.env import graph_env
+    from coman_bringup.netns import Link, unavailable
+
+    reason = unavailable()
+    if reason:
+        out(f"coman fault-test: offboard IK and allow-list SKIPPED: {reason}")
+        return {"skipped": reason}
+    with Link() as link:
+        link.allow_only("robot", "ik")
+        link.allow_only("ik", "robot")
+        out(f"coman fault-test: offboard: robot {link.address['robot']}, IK {link.address['ik']}, other host "
+            f"{link.address['other']} on one switch (namespaces {', '.join(link.namespace.values())}, {link.switch})")
+        result_path = run_dir / "offboard_result.json"
+        spec = {"run_dir": str(run_dir), "domain": domain, "hosts": list(link.hosts), "tag": link.tag,
+                "cuts": list(cuts), "allow_list": allow_list, "result": str(result_path)}
+        env = graph_env(domain, run_dir / "ros_logs", base={**os.environ, "ROS_STATIC_PEERS": link.address["ik"]})
+        argv = link.exec_prefix("robot") + [sys.executable, "-m", "coman_bringup.fault_test", "--offboard-child",
+                                            json.dumps(spec)]
+        subprocess.run(argv, env=env, timeout=600 + 30 * sum(cuts))
+        if not result_path.exists():
+            return {"error": "the offboard run wrote no result; see its logs"}
+        result = json.loads(result_path.read_text())
+    result["addresses"] = dict(link.address)
+    return result
+
+
+# ---------------------------------------------------------------------------------------------- the run
+def _graph_part(name: str, domain: int, run_dir: Path, stop: dict, body) -> dict:
+    """One scenario in a fresh graph (its own domain and log folder); its recorded series kept for the plots."""
+    from coman_bringup.env import apply_to_this_process
+    from coman_bringup.processes import Graph
+    from coman_bringup.recorder import Recorder
+    from coman_bringup.report import stand_summary
+
+    part_dir = run_dir / name
+    apply_to_this_process(domain, part_dir / "ros_logs")
+    wall = time.monotonic()
+    with Graph(domain, part_dir) as graph:
+        rec = Recorder(domain)
+        run = FaultRun(graph, rec, part_dir, stop)
+        try:
+            start_graph(graph, rec, ik=True)
+            run.wall_start = time.monotonic()
+            result = body(run)
+        except DemoError as exc:
+            result = {"error": str(exc)}
+            print(f"coman fault-test ({name}): {exc}", flush=True)
+        finally:
+            graph.stop_all()
+            rec.close()
+    if name != "bridge":  # (the bridge part has two robot sessions: it summarises its new one itself)
+        result["run"] = stand_summary(rec, time.monotonic() - wall)
+    result["events"] = [[round(t, 3), label] for t, label in run.events]
+    result["_rec"], result["_marks"] = rec, dict(run.marks)
+    return result
+
+
+def _fmt(v, spec=".3g") -> str:
+    return "-" if v is None or (isinstance(v, float) and np.isnan(v)) else format(v, spec)
+
+
+def table(results: dict, limits: Limits) -> list[str]:
+    """(figure, value, limit, ok) rows of the measured faults."""
+    rows = []
+
+    def row(what, value, limit=None, ok=None, spec=".3g"):
+        verdict = "" if ok is None else ("ok" if ok else "FAIL")
+        rows.append(f"  {what:58s} {_fmt(value, spec):>12s}  {limit or '':>12s}  {verdict}")
+
+    ik = results.get("ik")
+    if ik and ik.get("cycles"):
+        c = ik["cycles"]
+        col = {k: np.array([r.get(k, np.nan) for r in c], dtype=float) for k in c[0]}
+        rows.append(f"IK kill -9 / restart during teleop motion: {len(c)} cycles")
+        row("falls", int(ik["run"]["fell"]), "0", not ik["run"]["fell"])
+        row("largest pelvis drop across a restart [mm]", np.nanmax(col["pelvis_drop_mm"]),
+            f"< {limits.pelvis_drop_mm:g}", np.nanmax(col["pelvis_drop_mm"]) < limits.pelvis_drop_mm)
+        row("largest jump of q_d across a restart [rad]", np.nanmax(col["restart_jump_rad"]),
+            f"< {limits.restart_jump_rad:g}", np.nanmax(col["restart_jump_rad"]) < limits.restart_jump_rad)
+        s = col["ik_startup_s"]
+        row("process start -> first q_d received, median [s]", np.median(s), f"<= {limits.ik_startup_s:g}",
+            np.median(s) <= limits.ik_startup_s)
+        row("  ... max [s]", s.max(), f"<= {limits.ik_startup_s:g}", s.max() <= limits.ik_startup_s)
+        for k, label in (("start_to_node_s", "  ... of which: start -> node constructed, median [s]"),
+                         ("node_to_seeded_s", "  ... node -> seeded from the limbs, median [s]"),
+                         ("seeded_to_first_solution_s", "  ... seeded -> first q_d received, median [s]")):
+            if k in col:
+                row(label, np.nanmedian(col[k]))
+        for k, v in (ik.get("imports") or {}).items():
+            row(f"  (fresh interpreter: {k})", v)
+        row("robot time without IK per cycle, median [s]", np.median(col["ik_down_s"]))
+        row("r_wrist IK task error 0.5-1 s after resume, max [mm]", np.nanmax(col["r_wrist_task_error_mm"]))
+        row("right arm |q_d - q| 0.5-1 s after resume, max [mrad]", np.nanmax(col["r_arm_tracking_mrad"]))
+    elif ik:
+        rows.append(f"IK restarts: {ik.get('error', 'no cycle completed')}")
+    limb = results.get("limb")
+    if limb and "damping_delay_s" in limb:
+        rows.append(f"{limb['limb']} impedance node kill -9 and restart")
+        row("watchdog: last command -> damping [ms, robot time]", 1e3 * limb["damping_delay_s"],
+            f"<= {1e3 * limits.damping_delay_s:g}", limb["damping_delay_s"] <= limits.damping_delay_s + 0.0015)
+        row("falls", int(limb["run"]["fell"]), "0", not limb["run"]["fell"])
+        row("pelvis drop over the run [mm]", limb["run"]["pelvis_height_drop_mm"], f"< {limits.pelvis_drop_mm:g}",
+            limb["run"]["pelvis_height_drop_mm"] < limits.pelvis_drop_mm)
+        row("largest torque step of the arm after the restart [N m]", limb["restart_torque_step_Nm"],
+            f"(g: {limb['limb_gravity_torque_Nm']:.2f})",
+            limb["restart_torque_step_Nm"] < 0.1 * limb["limb_gravity_torque_Nm"])
+    elif limb:
+        rows.append(f"limb failure: {limb.get('error')}")
+    bridge = results.get("bridge")
+    if bridge and "all_alive" in bridge:
+        rows.append("bridge kill -9, a new bridge from t = 0")
+        row("impedance nodes and IK alive throughout", int(bridge["all_alive"]), "1", bridge["all_alive"])
+        row("nodes that logged the silence / the restart", min(sum(v > 0 for v in bridge[k].values())
+                                                            for k in ("silence_logged", "restart_logged")),
+            f"{len(bridge['restart_logged'])}",
+            all(v > 0 for k in ("silence_logged", "restart_logged") for v in bridge[k].values()))
+        row("limbs' first command vs the new measured posture [rad]", bridge["first_command_vs_measured_rad"],
+            "< 1e-06", bridge["first_command_vs_measured_rad"] < 1e-6)
+        row("  (the old setpoints vs the new posture [rad])", bridge["old_setpoints_vs_new_posture_rad"])
+        row("IK's first new q_d vs the limbs' setpoints [rad]", bridge["ik_first_solution_jump_rad"],
+            f"< {limits.restart_jump_rad:g}", bridge["ik_first_solution_jump_rad"] < limits.restart_jump_rad)
+        row("falls in the new session", int(bridge["fell"]), "0", not bridge["fell"])
+        row("pelvis drop in the new session [mm]", bridge["pelvis_drop_mm"], f"< {limits.pelvis_drop_mm:g}",
+            bridge["pelvis_drop_mm"] < limits.pelvis_drop_mm)
+        row("largest torque step per 1 ms step, new session [N m]", bridge["max_torque_step_Nm"])
+        row("  (the same over the first start [N m])", bridge["first_start_max_torque_step_Nm"])
+    elif bridge:
+        rows.append(f"bridge restart: {bridge.get('error')}")
+    off = results.get("offboard")
+    if off and "skipped" in off:
+        rows.append(f"offboard IK / allow-list: SKIPPED ({off['skipped']})")
+    elif off:
+        rows.append("offboard IK over a veth link (unicast discovery), link cut")
+        for c in off.get("cuts", []):
+            tag = f"cut {c['cut_s']:g} s ({c['cut_robot_time_s']:.2f} s robot time)"
+            row(f"{tag}: link up -> first new q_d [s, wall]", c["resume_after_link_up_s"],
+                f"<= {limits.link_resume_s:g}", c["resume_after_link_up_s"] <= limits.link_resume_s)
+            row(f"{tag}: pelvis drop [mm]", c["pelvis_drop_mm"], f"< {limits.pelvis_drop_mm:g}",
+                c["pelvis_drop_mm"] < limits.pelvis_drop_mm)
+            row(f"{tag}: q_d jump at resume [rad]", c["resume_jump_rad"], f"< {limits.restart_jump_rad:g}",
+                c["resume_jump_rad"] < limits.restart_jump_rad)
+            row(f"{tag}: r_wrist task error 0.5-1 s after [mm]", c["r_wrist_task_error_mm"])
+        al = off.get("allow_list")
+        if al:
+            on, control = al["allow_list_on"], al["allow_list_off_control"]
+            rows.append("allow-list: a third host publishing /cartesian/solution and a wrist reference")
+            received = on["probe_received_solutions"] + on["probe_received_references"]
+            row("impostor messages received in the robot's namespace", received, "0", received == 0)
+            row("impostor discovered by the robot's probe", int(on["impostor_seen_by_probe"]), "0",
+                not on["impostor_seen_by_probe"])
+            row("impostor's matched subscribers", on["impostor_matched_subscribers"], "0",
+                on["impostor_matched_subscribers"] == 0)
+            row("limbs' setpoints: drift over the window [rad]", on["limb_setpoint_drift_rad"])
+            row("  control, allow-list off: impostor messages received", control["probe_received_solutions"]
+                + control["probe_received_references"], "> 0",
+                control["probe_received_solutions"] + control["probe_received_references"] > 0)
+        if off.get("error"):
+            rows.append(f"offboard: {off['error']}")
+    return rows
+
+
+def plot_faults(results: dict, run_dir: Path) -> list[Path]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    paths = []
+    ik = results.get("ik")
+    if ik and ik.get("cycles"):
+        c = ik["cycles"]
+        n = [r["cycle"] for r in c]
+        fig, axes = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
+        axes[0].bar(n, [r["ik_startup_s"] for r in c], label="start -> first q_d")
+        if "start_to_node_s" in c[0]:
+            axes[0].plot(n, [r.get("start_to_node_s", np.nan) for r in c], "k.", label="start -> node constructed")
+        axes[0].axhline(Limits.ik_startup_s, color="r", lw=0.8)
+        axes[0].set_ylabel("IK start-up [s wall]")
+        axes[0].legend(fontsize=8)
+        axes[1].semilogy(n, [r["restart_jump_rad"] for r in c], "o")
+        axes[1].axhline(Limits.restart_jump_rad, color="r", lw=0.8)
+        axes[1].set_ylabel("q_d jump [rad]")
+        axes[2].plot(n, [r["pelvis_drop_mm"] for r in c], "o")
+        axes[2].set_ylabel("pelvis drop [mm]")
+        axes[2].set_xlabel("restart cycle")
+        fig.suptitle("IK kill -9 / restart cycles")
+        fig.tight_layout()
+        paths.append(run_dir / "ik_restarts.png")
+        fig.savefig(paths[-1], dpi=110)
+        plt.close(fig)
+        rec = ik["_rec"]
+        odom = rec.array("odom")
+        if len(odom) > 1:
+            fig, ax = plt.subplots(figsize=(10, 3.5))
+            ax.plot(odom[:, 0], 1e3 * (odom[:, 3] - odom[0, 3]), lw=0.8)
+            for name, t in ik["_marks"].items():
+                if name.startswith("kill_") or name.startswith("restart_"):
+                    ax.axvline(t, color="r" if name.startswith("kill") else "g", lw=0.5)
+            ax.set_xlabel("robot time [s]")
+            ax.set_ylabel("pelvis height change [mm]")
+            ax.set_title("pelvis height over the IK restarts (red: kill -9, green: restart)")
+            fig.tight_layout()
+            paths.append(run_dir / "ik_restarts_pelvis.png")
+            fig.savefig(paths[-1], dpi=110)
+            plt.close(fig)
+    return paths
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
+    parser.add_argument("--faults", default=",".join(FAULTS), help=f"comma-separated subset of {','.join(FAULTS)}")
+    parser.add_argument("--cycles", type=int, default=20, help="IK kill/restart cycles")
+    parser.add_argument("--dead", type=float, default=IkCycle.dead_s, help="the IK stays dead this long [s robot]")
+    parser.add_argument("--cuts", default="2,10", help="link cuts of the offboard IK [s wall], comma-separated")
+    parser.add_argument("--domain", type=int, default=None,
+                        help="first ROS_DOMAIN_ID; each part takes the next one (default: random)")
+    parser.add_argument("--out", default=None, help="where run folders go (default ./out)")
+    return parser
+
+
+def run_fault_test(args) -> int:
+    from coman_bringup.cli import _run_dir, _stop_on_signals
+    from coman_bringup.env import graph_env
+
+    faults = [f.strip() for f in args.faults.split(",") if f.strip()]
+    unknown = [f for f in faults if f not in FAULTS]
+    if unknown:
+        raise SystemExit(f"coman fault-test: unknown fault(s) {', '.join(unknown)} (of {', '.join(FAULTS)})")
+    domain = args.domain if args.domain is not None else random.randint(30, 90)
+    run_dir = _run_dir(args.out, "faults")
+    stop = _stop_on_signals()
+    cfg = IkCycle(dead_s=float(args.dead))
+    print(f"coman fault-test: {', '.join(faults)}; domains {domain}..{domain + len(FAULTS) - 1}; output {run_dir}",
+          flush=True)
+    results: dict = {}
+    wall = time.monotonic()
+    if "ik" in faults:
+        results["ik"] = _graph_part("ik", domain, run_dir, stop, lambda run: run_ik_restarts(run, args.cycles, cfg))
+        results["ik"]["imports"] = import_times(graph_env(domain, run_dir / "ros_logs"))
+    if "limb" in faults:
+        results["limb"] = _graph_part("limb", domain + 1, run_dir, stop, run_limb_failure)
+    if "bridge" in faults:
+        results["bridge"] = _graph_part("bridge", domain + 2, run_dir, stop, run_bridge_restart)
+    if "offboard" in faults:
+        cuts = [float(c) for c in args.cuts.split(",") if c.strip()]
+        results["offboard"] = run_offboard(run_dir / "offboard", domain + 3, cuts)
+    plots = plot_faults(results, run_dir)
+    rows = table(results, Limits())
+    summary = {k: {kk: vv for kk, vv in v.items() if not kk.startswith("_")} for k, v in results.items()}
+    summary["wall_time_s"] = round(time.monotonic() - wall, 1)
+    summary["table"] = rows
+    (run_dir / "fault_summary.json").write_text(json.dumps(summary, indent=1, default=float) + "\n")
+    print("coman fault-test: results")
+    print("\n".join(rows))
+    print(f"  summary: {run_dir / 'fault_summary.json'}; plots: {', '.join(p.name for p in plots)}")
+    failed = [r for r in rows if r.rstrip().endswith("FAIL")] + [r for r in rows if "error" in r.lower()]
+    return 1 if failed else 0
+
+
+def main(argv=None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    if argv[:1] == ["--offboard-child"]:
+        return offboard_child(json.loads(argv[1]))
+    parser = add_arguments(argparse.ArgumentParser(prog="python -m coman_bringup.fault_test", description=__doc__,
+                                                   formatter_class=argparse.RawDescriptionHelpFormatter))
+    return run_fault_test(parser.parse_args(argv))
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

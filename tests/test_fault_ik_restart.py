@@ -1,0 +1,42 @@
+"""The IK killed (kill -9) and restarted during teleoperated wrist motion, a few cycles (coman fault-test's
+scenario at a small size; the full-size figures come from `coman fault-test`, docs/faults.md)."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from coman_bringup.fault_test import FaultRun, IkCycle, run_ik_restarts, start_graph
+from coman_bringup.recorder import Recorder
+from coman_bringup.report import stand_summary
+
+
+@pytest.fixture
+def fault_run(graph, tmp_path):
+    rec = Recorder(graph.domain_id)
+    run = FaultRun(graph, rec, tmp_path, {"flag": False})
+    yield run
+    graph.stop_all()
+    rec.close()
+
+
+def test_ik_kill_and_restart_cycles_keep_the_robot_standing_and_resume_without_a_jump(graph, fault_run):
+    start_graph(graph, fault_run.rec)
+    cycle = IkCycle(dead_s=0.5, resume_s=0.6)
+    result = run_ik_restarts(fault_run, 3, cycle)
+    rows = result["cycles"]
+    assert len(rows) == 3
+    summary = stand_summary(fault_run.rec, wall_time_s=1.0)
+    assert summary["fell"] is False
+    stamps = fault_run.rec.array("solution")[:, 0]
+    for row, kill in zip(rows, [t for name, t in fault_run.marks.items() if name.startswith("kill_")]):
+        assert row["pelvis_drop_mm"] < 10.0
+        # the restarted IK seeds from the setpoints the limbs held and ramps its last level in
+        assert row["restart_jump_rad"] < 1e-3
+        # it really was down: no solution stamped between the kill and the dead time's end
+        assert not np.any((stamps > kill + 0.01) & (stamps < kill + cycle.dead_s))
+        assert row["ik_down_s"] >= cycle.dead_s
+        assert np.isfinite(row["ik_startup_s"]) and row["ik_startup_s"] > 0.0
+        assert {"start_to_node_s", "node_to_seeded_s", "seeded_to_first_solution_s"} <= set(row)
+        # the restarted IK tracks the operator's twist again
+        assert row["r_wrist_task_error_mm"] < 5.0
+        assert row["r_arm_tracking_mrad"] < 50.0
