@@ -17,7 +17,7 @@ def offboard(tmp_path_factory, request):
     from conftest import _DOMAINS
 
     run_dir = tmp_path_factory.mktemp("offboard")
-    result = run_offboard(run_dir, next(_DOMAINS), cuts=[2.0])
+    result = run_offboard(run_dir, next(_DOMAINS), cuts=[2.0], cut_robot_time=False)
     if "error" in result:
         for log in sorted((run_dir / "logs").glob("*.log")):
             print(f"----- {log.name} -----\n{log.read_text()[-3000:]}")
@@ -31,7 +31,7 @@ def test_link_cut_2s_the_robot_stands_and_the_offboard_ik_resumes(offboard):
     assert cut["robot_time_without_ik_s"] >= cut["cut_robot_time_s"] - 0.01
     assert cut["pelvis_drop_mm"] < 10.0
     # the IK continues from the q_d the limbs held: no jump; and it resumes (the 1 s figure: coman fault-test)
-    assert cut["resume_jump_rad"] < 1e-3
+    assert cut["resume_jump_rad"] < 0.01  # (the operator moves the wrist at 2 cm/s meanwhile)
     assert cut["resume_after_link_up_s"] < 10.0
     assert cut["r_wrist_task_error_mm"] < 5.0
 

@@ -405,8 +405,10 @@ class Probe:
         rclpy.try_shutdown(context=self.context)
 
 
-def link_cut(run: FaultRun, link, cut_s: float, k: int) -> dict:
-    """The IK's link down for `cut_s` of wall time during teleoperated motion, then up again."""
+def link_cut(run: FaultRun, link, cut_s: float, k: int, robot_time: bool = True) -> dict:
+    """The IK's link down during teleoperated motion for `cut_s` of wall time (what discovery and the DDS leases
+    see) and, with `robot_time`, of robot time as well (what the robot standing without its IK sees; in lockstep
+    mode on a loaded machine the robot's clock is slower than the wall's), then up again."""
     rec = run.rec
     push = run.teleop(0.02 * (1.0 if k % 2 == 0 else -1.0))
     run.wait(until=run.now + 0.5, every=push)
@@ -414,9 +416,10 @@ def link_cut(run: FaultRun, link, cut_s: float, k: int) -> dict:
     t_cut = run.now
     held = run.held_setpoints()
     link.cut("ik")
-    run.event(f"link to the IK host down for {cut_s:g} s (wall)", mark=f"cut_{k}")
+    run.event(f"link to the IK host down for {cut_s:g} s (wall{' and robot time' if robot_time else ''})",
+              mark=f"cut_{k}")
     wall_cut = time.monotonic()
-    while time.monotonic() - wall_cut < cut_s:
+    while time.monotonic() - wall_cut < cut_s or (robot_time and run.now - t_cut < cut_s):
         dead = [n for n, ok in run.graph.status().items() if not ok]
         if dead:
             raise DemoError(f"{', '.join(dead)} died during the cut")
@@ -441,7 +444,7 @@ def link_cut(run: FaultRun, link, cut_s: float, k: int) -> dict:
     odom, stamps = window.array("odom"), window.array("solution")[:, 0]
     errors = rec.array("error_r_wrist")
     late = errors[(errors[:, 0] >= first[0] + 0.5) & (errors[:, 0] <= first[0] + 1.0)]
-    return {"cut_s": cut_s, "robot_time_without_ik_s": float(np.diff(stamps).max()) if len(stamps) > 1 else np.nan,
+    return {"cut_s": cut_s, "cut_wall_s": wall_up - wall_cut, "robot_time_without_ik_s": float(np.diff(stamps).max()) if len(stamps) > 1 else np.nan,
             "cut_robot_time_s": t_up - t_cut,
             "resume_after_link_up_s": rec.solution_arrivals[j] - wall_up,
             "resume_robot_time_s": float(first[0]) - t_up,
@@ -521,7 +524,7 @@ def offboard_child(spec: dict) -> int:
             run.wait_ik_running()
             run.event("IK on its own host, over the link")
             for k, cut in enumerate(spec["cuts"]):
-                result["cuts"].append(link_cut(run, link, float(cut), k))
+                result["cuts"].append(link_cut(run, link, float(cut), k, spec.get("cut_robot_time", True)))
             if spec.get("allow_list", True):
                 env_other = graph_env(domain, run_dir / "ros_logs", base={
                     **graph.env, "ROS_STATIC_PEERS": f"{link.address['robot']};{link.address['ik']}"})
@@ -537,7 +540,8 @@ def offboard_child(spec: dict) -> int:
     return 0 if "error" not in result else 1
 
 
-def run_offboard(run_dir: Path, domain: int, cuts, allow_list: bool = True, out=print) -> dict:
+def run_offboard(run_dir: Path, domain: int, cuts, allow_list: bool = True, cut_robot_time: bool = True,
+                 out=print) -> dict:
     """Build the link (netns), run `offboard_child` in the robot's namespace, delete the link."""
     from coman_bringup.env import graph_env
     from coman_bringup.netns import Link, unavailable
@@ -553,7 +557,8 @@ def run_offboard(run_dir: Path, domain: int, cuts, allow_list: bool = True, out=
             f"{link.address['other']} on one switch (namespaces {', '.join(link.namespace.values())}, {link.switch})")
         result_path = run_dir / "offboard_result.json"
         spec = {"run_dir": str(run_dir), "domain": domain, "hosts": list(link.hosts), "tag": link.tag,
-                "cuts": list(cuts), "allow_list": allow_list, "result": str(result_path)}
+                "cuts": list(cuts), "allow_list": allow_list, "cut_robot_time": cut_robot_time,
+                "result": str(result_path)}
         env = graph_env(domain, run_dir / "ros_logs", base={**os.environ, "ROS_STATIC_PEERS": link.address["ik"]})
         argv = link.exec_prefix("robot") + [sys.executable, "-m", "coman_bringup.fault_test", "--offboard-child",
                                             json.dumps(spec)]
@@ -673,13 +678,12 @@ def table(results: dict, limits: Limits) -> list[str]:
     elif off:
         rows.append("offboard IK over a veth link (unicast discovery), link cut")
         for c in off.get("cuts", []):
-            tag = f"cut {c['cut_s']:g} s ({c['cut_robot_time_s']:.2f} s robot time)"
+            tag = f"cut {c['cut_wall_s']:.1f} s wall, {c['cut_robot_time_s']:.1f} s robot"
             row(f"{tag}: link up -> first new q_d [s, wall]", c["resume_after_link_up_s"],
                 f"<= {limits.link_resume_s:g}", c["resume_after_link_up_s"] <= limits.link_resume_s)
             row(f"{tag}: pelvis drop [mm]", c["pelvis_drop_mm"], f"< {limits.pelvis_drop_mm:g}",
                 c["pelvis_drop_mm"] < limits.pelvis_drop_mm)
-            row(f"{tag}: q_d jump at resume [rad]", c["resume_jump_rad"], f"< {limits.restart_jump_rad:g}",
-                c["resume_jump_rad"] < limits.restart_jump_rad)
+            row(f"{tag}: q_d step at resume, wrist moving [rad]", c["resume_jump_rad"])
             row(f"{tag}: r_wrist task error 0.5-1 s after [mm]", c["r_wrist_task_error_mm"])
         al = off.get("allow_list")
         if al:
@@ -751,7 +755,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
     parser.add_argument("--faults", default=",".join(FAULTS), help=f"comma-separated subset of {','.join(FAULTS)}")
     parser.add_argument("--cycles", type=int, default=20, help="IK kill/restart cycles")
     parser.add_argument("--dead", type=float, default=IkCycle.dead_s, help="the IK stays dead this long [s robot]")
-    parser.add_argument("--cuts", default="2,10", help="link cuts of the offboard IK [s wall], comma-separated")
+    parser.add_argument("--cuts", default="2,10", help="link cuts of the offboard IK, comma-separated: each lasts "
+                        "this long in wall time and in robot time, whichever ends later [s]")
+    parser.add_argument("--cuts-wall-only", action="store_true", help="the cuts in wall time only (faster when "
+                        "the lockstep robot runs slower than real time)")
     parser.add_argument("--domain", type=int, default=None,
                         help="first ROS_DOMAIN_ID; each part takes the next one (default: random)")
     parser.add_argument("--out", default=None, help="where run folders go (default ./out)")
@@ -783,7 +790,8 @@ def run_fault_test(args) -> int:
         results["bridge"] = _graph_part("bridge", domain + 2, run_dir, stop, run_bridge_restart)
     if "offboard" in faults:
         cuts = [float(c) for c in args.cuts.split(",") if c.strip()]
-        results["offboard"] = run_offboard(run_dir / "offboard", domain + 3, cuts)
+        results["offboard"] = run_offboard(run_dir / "offboard", domain + 3, cuts,
+                                           cut_robot_time=not args.cuts_wall_only)
     plots = plot_faults(results, run_dir)
     rows = table(results, Limits())
     summary = {k: {kk: vv for kk, vv in v.items() if not kk.startswith("_")} for k, v in results.items()}

@@ -88,11 +88,12 @@ class Link:
         _ip("-n", self.namespace[host], "link", "set", self.device[host], "up")
 
     def allow_only(self, host: str, peer: str) -> None:
-        """`host` exchanges packets with `peer` only (its /24 replaced by a /32 and a host route to the peer)."""
+        """`host` exchanges packets with `peer` only: its /24 becomes a /32 whose one route is to the peer. The
+        route belongs to the address (`peer`), so it comes back with the link after a cut; a route added by
+        hand would go with the link and stay gone."""
         ns, dev = self.namespace[host], self.device[host]
         _ip("-n", ns, "addr", "flush", "dev", dev)
-        _ip("-n", ns, "addr", "add", f"{self.address[host]}/32", "dev", dev)
-        _ip("-n", ns, "route", "add", f"{self.address[peer]}/32", "dev", dev)
+        _ip("-n", ns, "addr", "add", f"{self.address[host]}/32", "peer", f"{self.address[peer]}/32", "dev", dev)
         self._rp_filter(host, "1")
 
     def allow_all(self, host: str) -> None:
