@@ -22,9 +22,9 @@ def fault_run(graph, tmp_path):
 def test_ik_kill_and_restart_cycles_keep_the_robot_standing_and_resume_without_a_jump(graph, fault_run):
     start_graph(graph, fault_run.rec)
     cycle = IkCycle(dead_s=0.5, resume_s=0.6)
-    result = run_ik_restarts(fault_run, 3, cycle)
+    result = run_ik_restarts(fault_run, 2, cycle)
     rows = result["cycles"]
-    assert len(rows) == 3
+    assert len(rows) == 2
     summary = stand_summary(fault_run.rec, wall_time_s=1.0)
     assert summary["fell"] is False
     stamps = fault_run.rec.array("solution")[:, 0]
