@@ -27,8 +27,10 @@ def offboard(tmp_path_factory, request):
 def test_link_cut_2s_the_robot_stands_and_the_offboard_ik_resumes(offboard):
     assert "error" not in offboard, offboard.get("error")
     cut = offboard["cuts"][0]
-    # the cut was real: the robot went without any solution for as long as the link was down
-    assert cut["robot_time_without_ik_s"] >= cut["cut_robot_time_s"] - 0.01
+    # the cut was real: nothing came through while the link was down, in wall time and in robot time
+    assert cut["solutions_received_during_cut"] == 0
+    assert cut["longest_wall_time_without_solution_s"] >= cut["cut_wall_s"] - 0.2
+    assert cut["robot_time_without_ik_s"] >= cut["cut_robot_time_s"] - 0.02
     assert cut["pelvis_drop_mm"] < 10.0
     # the IK continues from the q_d the limbs held: no jump; and it resumes (the 1 s figure: coman fault-test)
     assert cut["resume_jump_rad"] < 0.01  # (the operator moves the wrist at 2 cm/s meanwhile)

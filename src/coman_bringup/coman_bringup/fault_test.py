@@ -441,11 +441,18 @@ def link_cut(run: FaultRun, link, cut_s: float, k: int, robot_time: bool = True)
     run.wait(until=float(first[0]) + 1.0, every=push)
     run.wrist_twist(0.0)
     window = rec.since(at_cut)
-    odom, stamps = window.array("odom"), window.array("solution")[:, 0]
+    odom = window.array("odom")
+    last_before = at_cut["solution"] - 1  # the last solution received before the cut, and all after it
+    stamps = rec.array("solution")[last_before:, 0]
+    arrivals = np.array(rec.solution_arrivals[last_before:])
+    # (in its first 0.2 s the recorder may still be handling what was delivered before the cut)
+    during = arrivals[(arrivals > wall_cut + 0.2) & (arrivals < wall_up)]
     errors = rec.array("error_r_wrist")
     late = errors[(errors[:, 0] >= first[0] + 0.5) & (errors[:, 0] <= first[0] + 1.0)]
     return {"cut_s": cut_s, "cut_wall_s": wall_up - wall_cut, "robot_time_without_ik_s": float(np.diff(stamps).max()) if len(stamps) > 1 else np.nan,
             "cut_robot_time_s": t_up - t_cut,
+            "solutions_received_during_cut": len(during),
+            "longest_wall_time_without_solution_s": float(np.diff(arrivals).max()) if len(arrivals) > 1 else np.nan,
             "resume_after_link_up_s": rec.solution_arrivals[j] - wall_up,
             "resume_robot_time_s": float(first[0]) - t_up,
             "resume_jump_rad": float(np.abs(first[1:] - held).max()),
