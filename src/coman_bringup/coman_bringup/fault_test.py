@@ -686,6 +686,9 @@ def table(results: dict, limits: Limits) -> list[str]:
         rows.append("offboard IK over a veth link (unicast discovery), link cut")
         for c in off.get("cuts", []):
             tag = f"cut {c['cut_wall_s']:.1f} s wall, {c['cut_robot_time_s']:.1f} s robot"
+            row(f"{tag}: q_d received while down", c["solutions_received_during_cut"], "0",
+                c["solutions_received_during_cut"] == 0)
+            row(f"{tag}: robot time without any q_d [s]", c["robot_time_without_ik_s"])
             row(f"{tag}: link up -> first new q_d [s, wall]", c["resume_after_link_up_s"],
                 f"<= {limits.link_resume_s:g}", c["resume_after_link_up_s"] <= limits.link_resume_s)
             row(f"{tag}: pelvis drop [mm]", c["pelvis_drop_mm"], f"< {limits.pelvis_drop_mm:g}",
