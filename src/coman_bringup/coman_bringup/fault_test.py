@@ -449,7 +449,8 @@ def link_cut(run: FaultRun, link, cut_s: float, k: int, robot_time: bool = True)
     during = arrivals[(arrivals > wall_cut + 0.2) & (arrivals < wall_up)]
     errors = rec.array("error_r_wrist")
     late = errors[(errors[:, 0] >= first[0] + 0.5) & (errors[:, 0] <= first[0] + 1.0)]
-    return {"cut_s": cut_s, "cut_wall_s": wall_up - wall_cut, "robot_time_without_ik_s": float(np.diff(stamps).max()) if len(stamps) > 1 else np.nan,
+    return {"cut_s": cut_s, "cut_wall_s": wall_up - wall_cut,
+            "robot_time_without_ik_s": float(np.diff(stamps).max()) if len(stamps) > 1 else np.nan,
             "cut_robot_time_s": t_up - t_cut,
             "solutions_received_during_cut": len(during),
             "longest_wall_time_without_solution_s": float(np.diff(arrivals).max()) if len(arrivals) > 1 else np.nan,
@@ -469,7 +470,8 @@ def _impostor(run: FaultRun, link, probe: Probe, seconds: float, env: dict, tag:
     node.proc.wait(timeout=seconds + 60.0)
     node.stop()
     matched = re.search(r"at most (\d+) subscriber", node.log_path.read_text(errors="replace"))
-    return {"probe_received_solutions": probe.counts["solution"], "probe_received_references": probe.counts["reference"],
+    return {"probe_received_solutions": probe.counts["solution"],
+            "probe_received_references": probe.counts["reference"],
             "impostor_seen_by_probe": "impostor" in probe.names_seen,
             "impostor_matched_subscribers": int(matched.group(1)) if matched else None}
 

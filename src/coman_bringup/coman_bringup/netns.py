@@ -106,8 +106,8 @@ class Link:
     def _rp_filter(self, host: str, value: str) -> None:
         # strict reverse-path filtering: a packet whose source has no route back through its interface is dropped
         for scope in ("all", self.device[host]):
-            subprocess.run(self.exec_prefix(host) + ["sh", "-c", f"echo {value} > /proc/sys/net/ipv4/conf/{scope}/rp_filter"],
-                           check=True)
+            path = f"/proc/sys/net/ipv4/conf/{scope}/rp_filter"
+            subprocess.run(self.exec_prefix(host) + ["sh", "-c", f"echo {value} > {path}"], check=True)
 
     def close(self) -> None:
         for name in reversed(self._made):  # deleting a namespace deletes its veth ends, and their peers
