@@ -3,6 +3,9 @@ allow-list against a third host on the same link (docs/faults.md). Needs root an
 reason, where namespaces cannot be made."""
 from __future__ import annotations
 
+import os
+import shutil
+
 import pytest
 
 from coman_bringup.fault_test import run_offboard
@@ -50,3 +53,15 @@ def test_allow_list_a_third_host_reaches_no_robot_node(offboard):
     # the same probe without the allow-list does receive the impostor: the check above can fail
     assert control["probe_received_solutions"] > 0
     assert control["impostor_seen_by_probe"]
+
+
+def test_without_namespaces_the_offboard_part_says_it_is_skipped_and_why(monkeypatch, tmp_path, capsys):
+    import coman_bringup.netns as netns
+
+    monkeypatch.setattr(netns.shutil, "which", lambda name: None)
+    result = run_offboard(tmp_path, 0, cuts=[2.0])
+    assert result == {"skipped": "iproute2's `ip` is not installed"}
+    assert "SKIPPED: iproute2's `ip` is not installed" in capsys.readouterr().out
+    monkeypatch.undo()
+    if os.geteuid() != 0 and shutil.which("ip"):
+        assert "need root" in netns.unavailable()
