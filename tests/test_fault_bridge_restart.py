@@ -46,7 +46,7 @@ def test_bridge_restart_impedance_nodes_and_ik_wait_and_start_again_from_the_mea
     # the setpoints held before would have been a jump for the new robot (the wrist was 5 cm forward) ...
     assert result["old_setpoints_vs_new_posture_rad"] > 0.02
     # ... the limbs hold what they measure in the new session instead, and the IK seeds from that
-    assert result["first_command_vs_measured_rad"] < 1e-6
+    assert result["commands_before_first_solution"] > 0 and result["first_command_vs_measured_rad"] < 1e-6
     assert result["ik_first_solution_jump_rad"] < 1e-3
     assert result["fell"] is False
     assert result["pelvis_drop_mm"] < 10.0

@@ -30,8 +30,10 @@ def config_file(name: str) -> Path:
     return path
 
 
-def graph_env(domain_id: int | None = None, log_dir: str | os.PathLike | None = None, base=None) -> dict:
-    """Environment for one process of the graph (a copy of `base`, default os.environ, with our settings)."""
+def graph_env(domain_id: int | None = None, log_dir: str | os.PathLike | None = None, base=None,
+              profile: str = "fastdds_localhost.xml") -> dict:
+    """Environment for one process of the graph (a copy of `base`, default os.environ, with our settings);
+    `profile`: the Fast DDS profile in config/ (fastdds_offboard.xml for an IK on another computer)."""
     env = dict(os.environ if base is None else base)
     prefix = env.get("VIRTUAL_ENV") or sys.prefix
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = env.get("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
@@ -40,7 +42,7 @@ def graph_env(domain_id: int | None = None, log_dir: str | os.PathLike | None = 
     if prefix not in paths:
         paths.insert(0, prefix)
     env["AMENT_PREFIX_PATH"] = os.pathsep.join(paths)
-    env["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(config_file("fastdds_localhost.xml"))
+    env["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(config_file(profile))
     env["ROS_LOG_DIR"] = str(log_dir or env.get("ROS_LOG_DIR") or Path(tempfile.gettempdir()) / "coman_ros_logs")
     if domain_id is not None:
         env["ROS_DOMAIN_ID"] = str(int(domain_id))
@@ -51,6 +53,6 @@ def graph_env(domain_id: int | None = None, log_dir: str | os.PathLike | None = 
     return env
 
 
-def apply_to_this_process(domain_id: int | None = None, log_dir=None) -> None:
+def apply_to_this_process(domain_id: int | None = None, log_dir=None, profile: str = "fastdds_localhost.xml") -> None:
     """Set the graph environment in this process (before rclpy.init) for in-process ROS clients."""
-    os.environ.update(graph_env(domain_id, log_dir))
+    os.environ.update(graph_env(domain_id, log_dir, profile=profile))

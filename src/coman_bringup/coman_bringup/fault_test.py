@@ -4,7 +4,7 @@
             jump of the desired joints across the restart (against the setpoints the limbs held), the restarted
             process's time to its first desired joints (and where it goes), tracking after the resume
   limb      kill -9 of the right arm's impedance node: the bridge's watchdog damping delay (robot time), the rest
-            standing; the restart's largest torque step
+            standing; the restart's largest torque step; once with the robot alone, once with the IK running
   bridge    kill -9 of the bridge (the robot's hardware stand-in) for a while, and a new one from t = 0: the
             impedance nodes and the IK notice, wait, and start again from the robot's measured posture
   offboard  the IK on another host (a network namespace on a veth link, unicast discovery), the link cut for
@@ -251,9 +251,13 @@ def run_limb_failure(run: FaultRun, limb: str = "right_arm", dead_s: float = 1.0
     damped = t[1:][(t[1:] > last_command + 1e-9) & consecutive & on_damping]
     first_new = cmd_t[cmd_t > restart_at].min() if (cmd_t > restart_at).any() else np.nan
     window = (t >= first_new - 0.05) & (t <= first_new + 0.5)
-    steps = np.abs(np.diff(tau[window][:, idx], axis=0)).max() if window.sum() > 1 else np.nan
+    diffs = np.abs(np.diff(tau[window][:, idx], axis=0))
+    steps = diffs.max() if window.sum() > 1 else np.nan
+    at, joint = np.unravel_index(int(np.argmax(diffs)), diffs.shape) if window.sum() > 1 else (0, 0)
     return {"limb": limb, "damping_delay_s": float(damped[0] - last_command) if len(damped) else np.nan,
             "restart_torque_step_Nm": float(steps), "limb_gravity_torque_Nm": float(np.abs(cmd_tau[-1]).max()),
+            "restart_torque_step_at_s": float(t[window][at + 1] - first_new),
+            "restart_torque_step_joint": desc.limbs[limb][int(joint)],
             "first_command_after_restart_s": float(first_new - restart_at)}
 
 
@@ -289,7 +293,6 @@ def run_bridge_restart(run: FaultRun, down_s: float = 2.0, wrist_dx: float = 0.0
             raise DemoError(f"{', '.join(dead)} died while the bridge was down")
         time.sleep(0.05)
     others = [n for n in graph.nodes if n != "sim_bridge"]
-    silent_logged = _logged(graph, others, "no /joint_states for")
     at_restart = rec.counts()
     n_solutions = rec.count("solution")
     graph.restart("sim_bridge")
@@ -311,18 +314,21 @@ def run_bridge_restart(run: FaultRun, down_s: float = 2.0, wrist_dx: float = 0.0
     run.wait_arrived("r_wrist", target, "the wrist 3 cm forward in the new session")
     run.hold_for(after_s)
     js = new.array("joint_states")
-    q0 = js[0, 1:1 + desc.n_joints]
-    first_commands, hold_error, old_vs_new = {}, 0.0, 0.0
+    # The new robot is held in the homing posture at t = 0 until every limb has answered (interfaces.md): the
+    # limbs must hold that posture until the IK's first solution of the new session (stamped t1), which in turn
+    # must start from what they hold. Lockstep: the bridge published the state t1 only once every limb had
+    # answered the one before, so a command stamped before t1 was computed before that solution existed.
+    start = desc.home
+    t1 = float(first_solution[0])
+    hold_error, old_vs_new, held_commands = 0.0, 0.0, 0
     for limb in LIMBS:
         idx = desc.limb_index(limb)
         cmd = new.array(f"limb_{limb}")
-        first_commands[limb] = cmd[0, 1:1 + len(idx)]
-        hold_error = max(hold_error, float(np.abs(cmd[0, 1:1 + len(idx)] - q0[idx]).max()))
-        old_vs_new = max(old_vs_new, float(np.abs(held_before[idx] - q0[idx]).max()))
-    held_new = np.concatenate([first_commands[limb] for limb in LIMBS])
-    order = np.concatenate([desc.limb_index(limb) for limb in LIMBS])
-    held = np.zeros(desc.n_joints)
-    held[order] = held_new
+        before = cmd[cmd[:, 0] < t1 - 1e-9, 1:1 + len(idx)]
+        held_commands += len(before)
+        if len(before):
+            hold_error = max(hold_error, float(np.abs(before - start[idx]).max()))
+        old_vs_new = max(old_vs_new, float(np.abs(held_before[idx] - start[idx]).max()))
     effort = slice(1 + 2 * desc.n_joints, 1 + 3 * desc.n_joints)
     # held at t = 0 the effort is the zero torque of no step yet, as at any start: steps only; compared with the
     # first session's start over the same robot time (the robot settling on the floor, as after any start)
@@ -333,11 +339,12 @@ def run_bridge_restart(run: FaultRun, down_s: float = 2.0, wrist_dx: float = 0.0
     alive = graph.status()
     return {
         "all_alive": all(alive.values()),
-        "silence_logged": silent_logged,
+        "silence_logged": _logged(graph, others, "no /joint_states for"),
         "restart_logged": _logged(graph, others, "the robot restarted"),
+        "commands_before_first_solution": held_commands,
         "first_command_vs_measured_rad": hold_error,
         "old_setpoints_vs_new_posture_rad": old_vs_new,
-        "ik_first_solution_jump_rad": float(np.abs(first_solution[1:] - held).max()),
+        "ik_first_solution_jump_rad": float(np.abs(first_solution[1:] - start).max()),
         "max_torque_step_Nm": float(np.abs(np.diff(tau, axis=0)).max()),
         "first_start_max_torque_step_Nm": float(np.abs(np.diff(first[:, effort], axis=0)).max()),
         "fell": summary["fell"],
@@ -517,17 +524,18 @@ def offboard_child(spec: dict) -> int:
 
     run_dir, domain = Path(spec["run_dir"]), int(spec["domain"])
     link = Link(spec["hosts"], tag=spec["tag"], build=False)
-    apply_to_this_process(domain, run_dir / "ros_logs")
-    result: dict = {"cuts": []}
+    profile = spec["profile"]
+    apply_to_this_process(domain, run_dir / "ros_logs", profile=profile)
+    result: dict = {"cuts": [], "profile": profile}
     stop = {"flag": False}
-    with Graph(domain, run_dir) as graph:
+    with Graph(domain, run_dir, profile=profile) as graph:
         rec = Recorder(domain)
         probe = Probe(domain)
         run = FaultRun(graph, rec, run_dir, stop)
         try:
             start_graph(graph, rec, ik=False)
-            env_ik = graph_env(domain, run_dir / "ros_logs", base={**graph.env,
-                                                                  "ROS_STATIC_PEERS": link.address["robot"]})
+            env_ik = graph_env(domain, run_dir / "ros_logs", profile=profile,
+                               base={**graph.env, "ROS_STATIC_PEERS": link.address["robot"]})
             argv = link.exec_prefix("ik") + node_argv("wbc_node", ("wbc.yaml",), IK_PARAMS, name="wbc")
             graph.nodes["wbc"] = NodeProcess("wbc", argv, env_ik, run_dir / "logs" / "wbc.log").start()
             run.wait_ik_running()
@@ -535,7 +543,7 @@ def offboard_child(spec: dict) -> int:
             for k, cut in enumerate(spec["cuts"]):
                 result["cuts"].append(link_cut(run, link, float(cut), k, spec.get("cut_robot_time", True)))
             if spec.get("allow_list", True):
-                env_other = graph_env(domain, run_dir / "ros_logs", base={
+                env_other = graph_env(domain, run_dir / "ros_logs", profile=profile, base={
                     **graph.env, "ROS_STATIC_PEERS": f"{link.address['robot']};{link.address['ik']}"})
                 result["allow_list"] = allow_list_check(run, link, probe, env_other)
         except DemoError as exc:
@@ -550,7 +558,7 @@ def offboard_child(spec: dict) -> int:
 
 
 def run_offboard(run_dir: Path, domain: int, cuts, allow_list: bool = True, cut_robot_time: bool = True,
-                 out=print) -> dict:
+                 profile: str = "fastdds_offboard.xml", out=print) -> dict:
     """Build the link (netns), run `offboard_child` in the robot's namespace, delete the link."""
     from coman_bringup.env import graph_env
     from coman_bringup.netns import Link, unavailable
@@ -566,9 +574,10 @@ def run_offboard(run_dir: Path, domain: int, cuts, allow_list: bool = True, cut_
             f"{link.address['other']} on one switch (namespaces {', '.join(link.namespace.values())}, {link.switch})")
         result_path = run_dir / "offboard_result.json"
         spec = {"run_dir": str(run_dir), "domain": domain, "hosts": list(link.hosts), "tag": link.tag,
-                "cuts": list(cuts), "allow_list": allow_list, "cut_robot_time": cut_robot_time,
+                "cuts": list(cuts), "allow_list": allow_list, "cut_robot_time": cut_robot_time, "profile": profile,
                 "result": str(result_path)}
-        env = graph_env(domain, run_dir / "ros_logs", base={**os.environ, "ROS_STATIC_PEERS": link.address["ik"]})
+        env = graph_env(domain, run_dir / "ros_logs", profile=profile,
+                        base={**os.environ, "ROS_STATIC_PEERS": link.address["ik"]})
         argv = link.exec_prefix("robot") + [sys.executable, "-m", "coman_bringup.fault_test", "--offboard-child",
                                             json.dumps(spec)]
         subprocess.run(argv, env=env, timeout=600 + 30 * sum(cuts))
@@ -580,7 +589,7 @@ def run_offboard(run_dir: Path, domain: int, cuts, allow_list: bool = True, cut_
 
 
 # ---------------------------------------------------------------------------------------------- the run
-def _graph_part(name: str, domain: int, run_dir: Path, stop: dict, body) -> dict:
+def _graph_part(name: str, domain: int, run_dir: Path, stop: dict, body, ik: bool = True) -> dict:
     """One scenario in a fresh graph (its own domain and log folder); its recorded series kept for the plots."""
     from coman_bringup.env import apply_to_this_process
     from coman_bringup.processes import Graph
@@ -594,7 +603,7 @@ def _graph_part(name: str, domain: int, run_dir: Path, stop: dict, body) -> dict
         rec = Recorder(domain)
         run = FaultRun(graph, rec, part_dir, stop)
         try:
-            start_graph(graph, rec, ik=True)
+            start_graph(graph, rec, ik=ik)
             run.wall_start = time.monotonic()
             result = body(run)
         except DemoError as exc:
@@ -603,7 +612,7 @@ def _graph_part(name: str, domain: int, run_dir: Path, stop: dict, body) -> dict
         finally:
             graph.stop_all()
             rec.close()
-    if name != "bridge":  # (the bridge part has two robot sessions: it summarises its new one itself)
+    if not name.startswith("bridge"):  # (two robot sessions there: it summarises its new one itself)
         result["run"] = stand_summary(rec, time.monotonic() - wall)
     result["events"] = [[round(t, 3), label] for t, label in run.events]
     result["_rec"], result["_marks"] = rec, dict(run.marks)
@@ -648,19 +657,8 @@ def table(results: dict, limits: Limits) -> list[str]:
         row("right arm |q_d - q| 0.5-1 s after resume, max [mrad]", np.nanmax(col["r_arm_tracking_mrad"]))
     elif ik:
         rows.append(f"IK restarts: {ik.get('error', 'no cycle completed')}")
-    limb = results.get("limb")
-    if limb and "damping_delay_s" in limb:
-        rows.append(f"{limb['limb']} impedance node kill -9 and restart")
-        row("watchdog: last command -> damping [ms, robot time]", 1e3 * limb["damping_delay_s"],
-            f"<= {1e3 * limits.damping_delay_s:g}", limb["damping_delay_s"] <= limits.damping_delay_s + 0.0015)
-        row("falls", int(limb["run"]["fell"]), "0", not limb["run"]["fell"])
-        row("pelvis drop over the run [mm]", limb["run"]["pelvis_height_drop_mm"], f"< {limits.pelvis_drop_mm:g}",
-            limb["run"]["pelvis_height_drop_mm"] < limits.pelvis_drop_mm)
-        row("largest torque step of the arm after the restart [N m]", limb["restart_torque_step_Nm"],
-            f"(g: {limb['limb_gravity_torque_Nm']:.2f})",
-            limb["restart_torque_step_Nm"] < 0.1 * limb["limb_gravity_torque_Nm"])
-    elif limb:
-        rows.append(f"limb failure: {limb.get('error')}")
+    for key, setting in (("limb", "the robot alone"), ("limb_with_ik", "the IK running")):
+        _limb_rows(rows, row, results.get(key), setting, limits)
     bridge = results.get("bridge")
     if bridge and "all_alive" in bridge:
         rows.append("bridge kill -9, a new bridge from t = 0")
@@ -669,10 +667,11 @@ def table(results: dict, limits: Limits) -> list[str]:
                                                             for k in ("silence_logged", "restart_logged")),
             f"{len(bridge['restart_logged'])}",
             all(v > 0 for k in ("silence_logged", "restart_logged") for v in bridge[k].values()))
-        row("limbs' first command vs the new measured posture [rad]", bridge["first_command_vs_measured_rad"],
-            "< 1e-06", bridge["first_command_vs_measured_rad"] < 1e-6)
+        row(f"limbs' commands until the IK's first q_d ({bridge['commands_before_first_solution']}) vs the new "
+            "posture [rad]", bridge["first_command_vs_measured_rad"], "< 1e-06",
+            bridge["commands_before_first_solution"] > 0 and bridge["first_command_vs_measured_rad"] < 1e-6)
         row("  (the old setpoints vs the new posture [rad])", bridge["old_setpoints_vs_new_posture_rad"])
-        row("IK's first new q_d vs the limbs' setpoints [rad]", bridge["ik_first_solution_jump_rad"],
+        row("IK's first new q_d vs the new posture the limbs hold [rad]", bridge["ik_first_solution_jump_rad"],
             f"< {limits.restart_jump_rad:g}", bridge["ik_first_solution_jump_rad"] < limits.restart_jump_rad)
         row("falls in the new session", int(bridge["fell"]), "0", not bridge["fell"])
         row("pelvis drop in the new session [mm]", bridge["pelvis_drop_mm"], f"< {limits.pelvis_drop_mm:g}",
@@ -685,7 +684,7 @@ def table(results: dict, limits: Limits) -> list[str]:
     if off and "skipped" in off:
         rows.append(f"offboard IK / allow-list: SKIPPED ({off['skipped']})")
     elif off:
-        rows.append("offboard IK over a veth link (unicast discovery), link cut")
+        rows.append(f"offboard IK over a veth link (unicast discovery, {off.get('profile')}), link cut")
         for c in off.get("cuts", []):
             tag = f"cut {c['cut_wall_s']:.1f} s wall, {c['cut_robot_time_s']:.1f} s robot"
             row(f"{tag}: q_d received while down", c["solutions_received_during_cut"], "0",
@@ -714,6 +713,22 @@ def table(results: dict, limits: Limits) -> list[str]:
         if off.get("error"):
             rows.append(f"offboard: {off['error']}")
     return rows
+
+
+def _limb_rows(rows, row, limb, setting: str, limits: Limits) -> None:
+    if limb and "damping_delay_s" in limb:
+        rows.append(f"{limb['limb']} impedance node kill -9 and restart, {setting}")
+        row("watchdog: last command -> first damped step [ms, robot time]", 1e3 * limb["damping_delay_s"],
+            f"<= {1e3 * limits.damping_delay_s:g} + 1 step", limb["damping_delay_s"] <= limits.damping_delay_s + 0.0015)
+        row("falls", int(limb["run"]["fell"]), "0", not limb["run"]["fell"])
+        row("pelvis drop over the run [mm]", limb["run"]["pelvis_height_drop_mm"], f"< {limits.pelvis_drop_mm:g}",
+            limb["run"]["pelvis_height_drop_mm"] < limits.pelvis_drop_mm)
+        row(f"largest torque step of the arm after the restart [N m] (at {limb['restart_torque_step_at_s']:.3f} s, "
+            f"{limb['restart_torque_step_joint']})", limb["restart_torque_step_Nm"],
+            f"(g: {limb['limb_gravity_torque_Nm']:.2f})",
+            limb["restart_torque_step_Nm"] < 0.1 * limb["limb_gravity_torque_Nm"])
+    elif limb:
+        rows.append(f"limb failure, {setting}: {limb.get('error')}")
 
 
 def plot_faults(results: dict, run_dir: Path) -> list[Path]:
@@ -771,8 +786,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
                         "this long in wall time and in robot time, whichever ends later [s]")
     parser.add_argument("--cuts-wall-only", action="store_true", help="the cuts in wall time only (faster when "
                         "the lockstep robot runs slower than real time)")
+    parser.add_argument("--offboard-profile", default="fastdds_offboard.xml",
+                        help="Fast DDS profile (config/) of the offboard part: fastdds_offboard.xml (15 s lease) or "
+                        "fastdds_localhost.xml (5 s)")
     parser.add_argument("--domain", type=int, default=None,
-                        help="first ROS_DOMAIN_ID; each part takes the next one (default: random)")
+                        help="first ROS_DOMAIN_ID D; the parts take D..D+4 (default: random)")
     parser.add_argument("--out", default=None, help="where run folders go (default ./out)")
     return parser
 
@@ -789,7 +807,7 @@ def run_fault_test(args) -> int:
     run_dir = _run_dir(args.out, "faults")
     stop = _stop_on_signals()
     cfg = IkCycle(dead_s=float(args.dead))
-    print(f"coman fault-test: {', '.join(faults)}; domains {domain}..{domain + len(FAULTS) - 1}; output {run_dir}",
+    print(f"coman fault-test: {', '.join(faults)}; domains {domain}..{domain + 4}; output {run_dir}",
           flush=True)
     results: dict = {}
     wall = time.monotonic()
@@ -797,12 +815,13 @@ def run_fault_test(args) -> int:
         results["ik"] = _graph_part("ik", domain, run_dir, stop, lambda run: run_ik_restarts(run, args.cycles, cfg))
         results["ik"]["imports"] = import_times(graph_env(domain, run_dir / "ros_logs"))
     if "limb" in faults:
-        results["limb"] = _graph_part("limb", domain + 1, run_dir, stop, run_limb_failure)
+        results["limb"] = _graph_part("limb", domain + 1, run_dir, stop, run_limb_failure, ik=False)
+        results["limb_with_ik"] = _graph_part("limb_with_ik", domain + 2, run_dir, stop, run_limb_failure)
     if "bridge" in faults:
-        results["bridge"] = _graph_part("bridge", domain + 2, run_dir, stop, run_bridge_restart)
+        results["bridge"] = _graph_part("bridge", domain + 3, run_dir, stop, run_bridge_restart)
     if "offboard" in faults:
         cuts = [float(c) for c in args.cuts.split(",") if c.strip()]
-        results["offboard"] = run_offboard(run_dir / "offboard", domain + 3, cuts,
+        results["offboard"] = run_offboard(run_dir / "offboard", domain + 4, cuts, profile=args.offboard_profile,
                                            cut_robot_time=not args.cuts_wall_only)
     plots = plot_faults(results, run_dir)
     rows = table(results, Limits())

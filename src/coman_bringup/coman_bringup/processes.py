@@ -87,10 +87,10 @@ class NodeProcess:
 class Graph:
     """A set of node processes sharing one ROS_DOMAIN_ID and log directory."""
 
-    def __init__(self, domain_id: int, run_dir: Path):
+    def __init__(self, domain_id: int, run_dir: Path, profile: str = "fastdds_localhost.xml"):
         self.domain_id = domain_id
         self.run_dir = Path(run_dir)
-        self.env = graph_env(domain_id, self.run_dir / "ros_logs")
+        self.env = graph_env(domain_id, self.run_dir / "ros_logs", profile=profile)
         self.nodes: dict[str, NodeProcess] = {}
 
     def add(self, name: str, executable: str, params_files=(), params=None, namespace=None,
