@@ -12,19 +12,21 @@ from coman_bringup.fault_test import run_offboard
 from coman_bringup.netns import unavailable
 
 
-@pytest.fixture(scope="module")
-def offboard(tmp_path_factory, request):
+_RUN: dict = {}  # one offboard run serves the tests of this file
+
+
+@pytest.fixture
+def offboard(domain_id, tmp_path):
     reason = unavailable()
     if reason:
         pytest.skip(f"network namespaces unavailable: {reason}")
-    from conftest import _DOMAINS
-
-    run_dir = tmp_path_factory.mktemp("offboard")
-    result = run_offboard(run_dir, next(_DOMAINS), cuts=[2.0], cut_robot_time=False)
-    if "error" in result:
-        for log in sorted((run_dir / "logs").glob("*.log")):
-            print(f"----- {log.name} -----\n{log.read_text()[-3000:]}")
-    return result
+    if "result" not in _RUN:
+        result = run_offboard(tmp_path, domain_id, cuts=[2.0], cut_robot_time=False)
+        if "error" in result:
+            for log in sorted((tmp_path / "logs").glob("*.log")):
+                print(f"----- {log.name} -----\n{log.read_text()[-3000:]}")
+        _RUN["result"] = result
+    return _RUN["result"]
 
 
 def test_link_cut_2s_the_robot_stands_and_the_offboard_ik_resumes(offboard):

@@ -237,9 +237,12 @@ def run_limb_failure(run: FaultRun, limb: str = "right_arm", dead_s: float = 1.0
     run.event(f"kill -9 {name}", mark="limb_kill")
     run.hold_for(dead_s)
     restart_at = run.now
+    n_commands = rec.count(f"limb_{limb}")
     graph.restart(name)
     run.dead_ok.discard(name)
     run.event(f"restart {name}", mark="limb_restart")
+    run.wait(cond=lambda: rec.count(f"limb_{limb}") > n_commands, timeout_s=REF_TIMEOUT_S,
+             what=f"a command of the restarted {name}")
     run.hold_for(after_s)
     t, q, qdot, tau = joint_series(rec)
     cmd_t, _, cmd_tau = limb_series(rec, limb)
