@@ -814,15 +814,20 @@ def run_fault_test(args) -> int:
           flush=True)
     results: dict = {}
     wall = time.monotonic()
-    if "ik" in faults:
+    faults = [f for f in FAULTS if f in faults]
+
+    def wanted(fault: str) -> bool:  # after Ctrl-C / SIGTERM the parts not started yet are left out
+        return fault in faults and not stop["flag"]
+
+    if wanted("ik"):
         results["ik"] = _graph_part("ik", domain, run_dir, stop, lambda run: run_ik_restarts(run, args.cycles, cfg))
         results["ik"]["imports"] = import_times(graph_env(domain, run_dir / "ros_logs"))
-    if "limb" in faults:
+    if wanted("limb"):
         results["limb"] = _graph_part("limb", domain + 1, run_dir, stop, run_limb_failure, ik=False)
         results["limb_with_ik"] = _graph_part("limb_with_ik", domain + 2, run_dir, stop, run_limb_failure)
-    if "bridge" in faults:
+    if wanted("bridge"):
         results["bridge"] = _graph_part("bridge", domain + 3, run_dir, stop, run_bridge_restart)
-    if "offboard" in faults:
+    if wanted("offboard"):
         cuts = [float(c) for c in args.cuts.split(",") if c.strip()]
         results["offboard"] = run_offboard(run_dir / "offboard", domain + 4, cuts, profile=args.offboard_profile,
                                            cut_robot_time=not args.cuts_wall_only)
