@@ -252,6 +252,13 @@ def run_limb_failure(run: FaultRun, limb: str = "right_arm", dead_s: float = 1.0
     expected = -damping * qdot[:-1, idx]
     on_damping = np.all(np.abs(tau[1:, idx] - expected) <= 1e-6 + 1e-3 * np.abs(expected), axis=1)
     damped = t[1:][(t[1:] > last_command + 1e-9) & consecutive & on_damping]
+    # The dying node's last commands may never reach the recorder (they die with it); the bridge applied the last
+    # one it got from the step where the arm's torques last changed before damping to the watchdog's expiry.
+    if len(damped):
+        before = (t[:-1] < damped[0]) & consecutive
+        changed = np.any(np.abs(np.diff(tau[:, idx], axis=0)) > 1e-12, axis=1) & before & ~on_damping
+        if changed.any():
+            last_command = max(last_command, float(t[1:][changed].max()))
     first_new = cmd_t[cmd_t > restart_at].min() if (cmd_t > restart_at).any() else np.nan
     window = (t >= first_new - 0.05) & (t <= first_new + 0.5)
     diffs = np.abs(np.diff(tau[window][:, idx], axis=0))
