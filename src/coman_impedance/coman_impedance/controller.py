@@ -56,6 +56,12 @@ class LimbImpedance:
         self._tau_at_start = np.zeros(n)
         self._tau = np.zeros(n)
 
+    def restart(self) -> None:
+        """A new robot session: start again as at the node's start (hold the measured posture; the torque ramp
+        re-armed, which a restart from robot time 0 skips, as a first start does)."""
+        self.setpoint.restart()
+        self._start_time = None
+
     def set_gains(self, stiffness=None, damping=None) -> None:
         """New gains for the limb's joints (arrays in `joint_names` order, None = keep), reached over
         `gain_ramp.duration_s` of robot time from the next step on: the torque never jumps (gains.GainRamp)."""
