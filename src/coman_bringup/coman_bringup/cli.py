@@ -4,6 +4,7 @@
   coman demo   [--video F.mp4] [--bag DIR] [--out DIR] [--no-ik]  the paper's experiment, summary.json + plots
   coman teleop                                                    keyboard teleoperation of a wrist, foot or the CoM
   coman target r_wrist --dx 0.05                                  one reference relative to the current one
+  coman fuzz   [--examples N] [--flood-seconds S] [--seed K]      malformed data on every input, summary table
 
 Every node runs in its own process with the graph environment of coman_bringup.env.
 """
@@ -97,6 +98,12 @@ def cmd_target(args) -> int:
     return run(args.task, offset, args.domain, timeout_s=args.timeout, wait=args.wait)
 
 
+def cmd_fuzz(args) -> int:
+    from coman_bringup.fuzz import main as run_fuzz
+
+    return run_fuzz(args)
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="coman", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -130,6 +137,11 @@ def main(argv=None) -> int:
     target.add_argument("--wait", action="store_true", help="exit once the tracked reference reached the target")
     target.add_argument("--domain", type=int, default=None, help="ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID or 0)")
     target.set_defaults(func=cmd_target)
+    fuzz = sub.add_parser("fuzz", help="malformed data on every topic and parameter of the live graph; summary table")
+    from coman_bringup.fuzz import add_arguments as fuzz_arguments
+
+    fuzz_arguments(fuzz)
+    fuzz.set_defaults(func=cmd_fuzz)
     args = parser.parse_args(argv)
     return args.func(args)
 

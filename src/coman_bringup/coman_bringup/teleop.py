@@ -82,6 +82,8 @@ class Relay:
         if reason:
             raise ValueError(reason)
         out = scale_twist(raw, self.linear_scale, self.angular_scale)
+        if check_twist(out):  # finite, but beyond the float range once scaled
+            raise ValueError(f"twist overflows once scaled ({self.linear_scale:g}, {self.angular_scale:g}): {out}")
         if is_zero(out) and self.task in self._last_sent and not self.moving(self.task):
             return []  # already stopped: a stream of zeros must not keep overriding other references
         self._last_sent[self.task] = out

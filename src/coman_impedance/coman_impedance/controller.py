@@ -16,6 +16,9 @@ from coman_impedance.stance import StanceDetector
 
 LEGS = ("right_leg", "left_leg")
 NO_CONTACT = (False,) * len(FEET)
+# The bridge stamps the IMU and F/T samples of a step like its /joint_states: a sample stamped further than this
+# from the robot's time (the stamp of the latest joint state) is stale or from another clock, and is rejected.
+SENSOR_STAMP_TOLERANCE_S = 0.05
 
 
 class LimbImpedance:
@@ -36,7 +39,9 @@ class LimbImpedance:
         self.uses_contacts = limb in LEGS
         self.gravity = ContactConsistentGravity() if gravity is None else gravity
         self.stance = StanceDetector(contact_force_threshold, contact_force_hysteresis)
-        self.setpoint = SetpointHold(self.joint_names, desc.joint_names, setpoint_timeout_s)
+        self.setpoint = SetpointHold(self.joint_names, desc.joint_names, setpoint_timeout_s,
+                                     lower=desc.lower[self._index], upper=desc.upper[self._index],
+                                     velocity_limit=desc.velocity_limit[self._index])
         self.law = ImpedanceLaw([stiffness[j] for j in self.joint_names], [damping[j] for j in self.joint_names],
                                 desc.effort_limit[self._index])
         self.gravity_compensation = bool(gravity_compensation)
@@ -61,14 +66,20 @@ class LimbImpedance:
         if damping is not None:
             self.law.damping[k] = damping
 
-    def set_base_orientation(self, imu_orientation) -> str | None:
-        return self.gravity.set_base_orientation(imu_orientation)
+    def _check_sensor_stamp(self, stamp: float | None) -> str | None:
+        if stamp is not None and abs(stamp - self.now) > SENSOR_STAMP_TOLERANCE_S:
+            return f"stamped {stamp:.3f} s, more than {SENSOR_STAMP_TOLERANCE_S:g} s from the robot's time {self.now:.3f} s"
+        return None
 
-    def set_foot_force(self, foot: int, normal_force: float) -> str | None:
-        return self.stance.update(foot, normal_force)
+    def set_base_orientation(self, imu_orientation, stamp: float | None = None) -> str | None:
+        """An IMU sample stamped `stamp` (s; None: not checked); a reason if it is rejected (state unchanged)."""
+        return self._check_sensor_stamp(stamp) or self.gravity.set_base_orientation(imu_orientation)
 
-    def offer_solution(self, names, position, velocity) -> str | None:
-        return self.setpoint.offer(names, position, velocity, self.now)
+    def set_foot_force(self, foot: int, normal_force: float, stamp: float | None = None) -> str | None:
+        return self._check_sensor_stamp(stamp) or self.stance.update(foot, normal_force)
+
+    def offer_solution(self, names, position, velocity, stamp: float | None = None) -> str | None:
+        return self.setpoint.offer(names, position, velocity, self.now, stamp)
 
     def step(self, q_robot: np.ndarray, qdot_robot: np.ndarray, now: float,
              tau_applied_robot: np.ndarray | None = None) -> np.ndarray:

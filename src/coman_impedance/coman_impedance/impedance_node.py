@@ -30,6 +30,10 @@ from coman_ros.throttle import ThrottledLogger
 QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
 
 
+def _stamp_s(stamp) -> float:
+    return stamp.sec + 1e-9 * stamp.nanosec
+
+
 class ImpedanceNode(Node):
     def __init__(self):
         super().__init__("impedance")
@@ -134,7 +138,7 @@ class ImpedanceNode(Node):
     def _on_joint_state(self, msg: JointState) -> None:
         reason = self._joint_states.read(msg)
         if reason:
-            self._warn.warn(f"joint_states: {reason}", f"/joint_states rejected: {reason}; no command for this one")
+            self._warn.warn("joint_states", f"/joint_states rejected: {reason}; no command for this one")
             return
         stamp = msg.header.stamp
         values = self._joint_states.values
@@ -164,20 +168,20 @@ class ImpedanceNode(Node):
         self.get_logger().info(messages[state])
 
     def _on_solution(self, msg: JointState) -> None:
-        reason = self.controller.offer_solution(msg.name, msg.position, msg.velocity)
+        reason = self.controller.offer_solution(msg.name, msg.position, msg.velocity, _stamp_s(msg.header.stamp))
         if reason:
-            self._warn.warn(f"solution: {reason}", f"/cartesian/solution rejected: {reason}; keeping the last setpoint")
+            self._warn.warn("solution", f"/cartesian/solution rejected: {reason}; keeping the last setpoint")
         elif self.controller.setpoint.state != self._setpoint_state:
             self._log_setpoint_change(self.controller.setpoint.state)
 
     def _on_imu(self, msg: Imu) -> None:
         o = msg.orientation
-        reason = self.controller.set_base_orientation((o.x, o.y, o.z, o.w))
+        reason = self.controller.set_base_orientation((o.x, o.y, o.z, o.w), _stamp_s(msg.header.stamp))
         if reason:
-            self._warn.warn(f"imu: {reason}", f"/imu/data rejected: {reason}; keeping the last orientation")
+            self._warn.warn("imu", f"/imu/data rejected: {reason}; keeping the last orientation")
 
     def _on_foot_wrench(self, foot: int, msg: WrenchStamped) -> None:
-        reason = self.controller.set_foot_force(foot, msg.wrench.force.z)
+        reason = self.controller.set_foot_force(foot, msg.wrench.force.z, _stamp_s(msg.header.stamp))
         if reason:
             self._warn.warn(f"ft{foot}", f"/ft/{FOOT_FT_SENSORS[FEET[foot]]} rejected: {reason}")
 

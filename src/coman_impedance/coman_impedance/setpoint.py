@@ -3,7 +3,10 @@
 - Before any desired joints arrive the limb holds the first measured posture (no jump at start-up).
 - Each solution (names and positions of all the robot's joints, velocities optional) replaces this limb's
   q_desired and qdot_desired; a malformed one (NaN/inf, wrong sizes, unknown or repeated names, this limb's
-  joints missing) is rejected with a reason and the last good setpoint stays.
+  joints missing, a position of this limb outside its joint limits or a velocity above its velocity limit, a
+  stamp more than `timeout_s` away from the robot's time) is rejected with a reason and the last good setpoint
+  stays. So the setpoint is always inside the joint limits: the measured posture held at start is clipped to
+  them too (a simulated or real joint can sit a little beyond its limit).
 - When solutions stop for longer than `timeout_s` of the robot's time, qdot_desired drops to zero and
   q_desired stays where it is, indefinitely: nothing integrates, so nothing drifts.
 """
@@ -11,11 +14,17 @@ from __future__ import annotations
 
 import numpy as np
 
+# Slack on the limits: the IK clips q_d to them exactly, another IK may round.
+POSITION_TOLERANCE = 1e-6  # rad
+VELOCITY_TOLERANCE = 1e-6  # rad/s
+
 
 class SetpointHold:
     WAITING, MEASURED, FOLLOWING, HOLDING = "waiting", "measured", "following", "holding"
 
-    def __init__(self, joint_names, robot_joint_names, timeout_s: float):
+    def __init__(self, joint_names, robot_joint_names, timeout_s: float, lower=None, upper=None,
+                 velocity_limit=None):
+        """`lower`, `upper`, `velocity_limit`: this limb's joint limits (default: none)."""
         self.joint_names = tuple(joint_names)
         self._robot_joints = frozenset(robot_joint_names)
         unknown = set(self.joint_names) - self._robot_joints
@@ -23,6 +32,9 @@ class SetpointHold:
             raise ValueError(f"joints {sorted(unknown)} are not the robot's")
         self.timeout_s = float(timeout_s)
         n = len(self.joint_names)
+        self._lower = np.full(n, -np.inf) if lower is None else np.array(lower, dtype=float)
+        self._upper = np.full(n, np.inf) if upper is None else np.array(upper, dtype=float)
+        self._velocity_limit = np.full(n, np.inf) if velocity_limit is None else np.array(velocity_limit, dtype=float)
         self.q_desired = np.zeros(n)
         self.qdot_desired = np.zeros(n)
         self.state = self.WAITING
@@ -33,7 +45,7 @@ class SetpointHold:
     def start_from_measured(self, q_measured) -> None:
         """Hold `q_measured` (this limb's joints) if no setpoint exists yet."""
         if self.state == self.WAITING:
-            self.q_desired[:] = q_measured
+            np.clip(q_measured, self._lower, self._upper, out=self.q_desired)
             self.state = self.MEASURED
 
     def update_time(self, now: float) -> None:
@@ -44,8 +56,9 @@ class SetpointHold:
             self.qdot_desired[:] = 0.0
             self.state = self.HOLDING
 
-    def offer(self, names, position, velocity, now: float) -> str | None:
-        """Take a solution received at robot time `now`; returns None, or why it was rejected (setpoint kept)."""
+    def offer(self, names, position, velocity, now: float, stamp: float | None = None) -> str | None:
+        """Take a solution stamped `stamp` (s, None: not checked) received at robot time `now`; returns None, or
+        why it was rejected (setpoint kept)."""
         n_names = len(names)
         if len(position) != n_names:
             return f"position has {len(position)} values for {n_names} names"
@@ -60,11 +73,22 @@ class SetpointHold:
         qdot = np.asarray(velocity, dtype=float)
         if not np.isfinite(qdot).all():
             return "velocity contains NaN or inf"
-        self.q_desired[:] = q[slots]
-        if len(qdot):
-            self.qdot_desired[:] = qdot[slots]
-        else:
-            self.qdot_desired[:] = 0.0
+        q_limb = q[slots]
+        outside = (q_limb < self._lower - POSITION_TOLERANCE) | (q_limb > self._upper + POSITION_TOLERANCE)
+        if outside.any():
+            k = int(np.flatnonzero(outside)[0])
+            return (f"position {q_limb[k]:.6g} of {self.joint_names[k]} is outside its limits "
+                    f"[{self._lower[k]:.6g}, {self._upper[k]:.6g}]")
+        qdot_limb = qdot[slots] if len(qdot) else np.zeros(len(slots))
+        too_fast = np.abs(qdot_limb) > self._velocity_limit + VELOCITY_TOLERANCE
+        if too_fast.any():
+            k = int(np.flatnonzero(too_fast)[0])
+            return f"velocity {qdot_limb[k]:.6g} of {self.joint_names[k]} exceeds its limit {self._velocity_limit[k]:.6g}"
+        if stamp is not None and abs(stamp - now) > self.timeout_s:
+            return (f"stamped {stamp:.3f} s, more than {self.timeout_s:g} s (the setpoint timeout) from the robot's "
+                    f"time {now:.3f} s")
+        self.q_desired[:] = q_limb
+        self.qdot_desired[:] = qdot_limb
         self._solution_time = now
         self.state = self.FOLLOWING
         return None

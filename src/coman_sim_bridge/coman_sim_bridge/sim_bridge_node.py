@@ -192,17 +192,27 @@ class SimBridge(Node):
     # ---- commands ------------------------------------------------------------------------------------------
     def _on_command(self, limb: str, msg: JointState) -> None:
         self._callbacks += 1
-        reason = self._check_names(limb, msg.name) or self._readers[limb].read(msg) or self._check_unused(msg)
+        stamp_ns = _stamp_ns(msg.header.stamp)
+        reason = (self._check_stamp(limb, stamp_ns) or self._check_names(limb, msg.name)
+                  or self._readers[limb].read(msg) or self._check_unused(msg))
         if reason:
-            self._warn.warn(f"{limb}:{reason}", f"rejected /impedance/{limb}/command: {reason}; the limb keeps its "
+            self._warn.warn(f"command_{limb}", f"rejected /impedance/{limb}/command: {reason}; the limb keeps its "
                             "previous torque")
             return
         self._commanded[self._limb_index[limb]] = self._readers[limb].values["effort"]
-        stamp_ns = _stamp_ns(msg.header.stamp)
-        if stamp_ns > self._latest_stamp_ns[limb]:
-            self._latest_stamp_ns[limb] = stamp_ns
-        # A stamp from the future (a node stamping with another clock) must not keep a dead limb alive.
-        self.watchdog.command(limb, min(stamp_ns, self.sim.time_ns) / NS)
+        self._latest_stamp_ns[limb] = stamp_ns
+        self.watchdog.command(limb, stamp_ns / NS)
+
+    def _check_stamp(self, limb: str, stamp_ns: int) -> str | None:
+        """A command answers a state this bridge published, and no older one than the limb's last answer: one
+        stamped later (another clock, a forged message) must neither apply nor keep a dead limb alive, and an
+        older one (a late duplicate, a replay) must not undo a newer torque."""
+        if stamp_ns > self.sim.time_ns:
+            return f"stamped {stamp_ns / NS:.3f} s, after the simulation's time {self.sim.time:.3f} s"
+        if stamp_ns < self._latest_stamp_ns[limb]:
+            return (f"stamped {stamp_ns / NS:.3f} s, older than the limb's last command "
+                    f"({self._latest_stamp_ns[limb] / NS:.3f} s)")
+        return None
 
     def _check_names(self, limb: str, names) -> str | None:
         """A clear reason when a command names another limb's joints (the reader only says 'unknown')."""

@@ -47,6 +47,14 @@ GAIN_TASKS = LEVEL_ONE + LOWER_LEVEL
 QUAT_NORM_TOLERANCE = 1e-3
 # a late tick integrates over at most this many nominal periods (after a stall the robot must not lurch)
 MAX_TICK_STRETCH = 4.0
+# The robot's clock (the /joint_states stamps) runs at most this many times faster than the wall clock (the
+# lockstep simulation runs below 1 on these machines, the realtime one at 1), plus a slack for delivery jitter. A
+# stamp further ahead is not the robot's clock: taken, it would stop the ticks until the robot caught up with it.
+MAX_CLOCK_RATE = 20.0
+CLOCK_SLACK_S = 0.05
+# Position targets farther than this from the pelvis of q_d are out of reach of any COMAN task (the robot is
+# 0.95 m tall): a reference there is an error and would only pull the CoM along.
+WORKSPACE_RADIUS_M = 1.0
 
 
 def _stamp_s(stamp) -> float:
@@ -100,6 +108,7 @@ class WbcNode(Node):
         self.started = False
         self.start_wall = time.monotonic()
         self.sim_time = 0.0
+        self.clock_wall: float | None = None  # wall time of the latest accepted /joint_states stamp
         self.next_tick = None
         self.last_tick_time = 0.0
         self.seed_time = 0.0
@@ -229,11 +238,19 @@ class WbcNode(Node):
             self.log.warn("seed", f"limb command rejected for seeding: {err}")
 
     def _on_joint_states(self, msg: JointState):
+        stamp, wall = _stamp_s(msg.header.stamp), time.monotonic()
+        if self.clock_wall is not None:  # the IK's clock only moves forward, and not faster than the robot's can
+            ahead = stamp - self.sim_time
+            if ahead < 0.0 or ahead > CLOCK_SLACK_S + MAX_CLOCK_RATE * (wall - self.clock_wall):
+                self.log.warn("joint_states", f"/joint_states rejected: stamped {stamp:.3f} s, "
+                              f"{'before' if ahead < 0.0 else 'too far after'} the robot's time {self.sim_time:.3f} s "
+                              f"({wall - self.clock_wall:.3f} s of wall time ago); not the robot's clock")
+                return
         err = self.joint_reader.read(msg)
         if err:
             self.log.warn("joint_states", f"/joint_states rejected: {err}")
             return
-        self.sim_time = _stamp_s(msg.header.stamp)
+        self.sim_time, self.clock_wall = stamp, wall
         if not self.started:
             self._try_start()
             return
@@ -329,8 +346,9 @@ class WbcNode(Node):
             return None
         return self.ik.model.frame_placement(self.ik.q, frame_id)
 
-    def _accept(self, topic: str, topic_task: str, values: np.ndarray, frame_id: str):
-        """(stack task, frame in world) for a reference on `topic`, or None after a clear, throttled reason."""
+    def _accept(self, topic: str, topic_task: str, values: np.ndarray, frame_id: str, position: bool = False):
+        """(stack task, frame in world) for a reference on `topic`, or None after a clear, throttled reason.
+        `position`: values[:3] is a position target, which must be within WORKSPACE_RADIUS_M of the pelvis."""
         if not np.isfinite(values).all():
             self.log.warn(f"nan_{topic}", f"{topic} contains NaN or inf; ignored")
             return None
@@ -339,6 +357,12 @@ class WbcNode(Node):
             self.log.warn(f"frame_{topic}", f"{topic}: unknown frame {frame_id!r} (world or a frame of the URDF); "
                           "ignored")
             return None
+        if position:
+            distance = float(np.linalg.norm(frame.act(values[:3]) - self.ik.q[:3]))
+            if not distance <= WORKSPACE_RADIUS_M:  # also catches an overflow to inf
+                self.log.warn(f"far_{topic}", f"{topic}: target {distance:.3g} m from the pelvis, beyond the "
+                              f"{WORKSPACE_RADIUS_M:g} m any task can reach; ignored")
+                return None
         task = self._stack_task(topic_task)
         return None if task is None else (task, frame)
 
@@ -349,7 +373,7 @@ class WbcNode(Node):
         topic = f"/cartesian/{topic_task}/reference"
         p, o = msg.pose.position, msg.pose.orientation
         values = np.array([p.x, p.y, p.z, o.x, o.y, o.z, o.w])
-        accepted = self._accept(topic, topic_task, values, msg.header.frame_id)
+        accepted = self._accept(topic, topic_task, values, msg.header.frame_id, position=True)
         if accepted is None:
             return
         task, frame = accepted

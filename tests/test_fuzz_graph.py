@@ -1,0 +1,78 @@
+"""Every input of the live graph fuzzed with hypothesis (issue 5, part 2), one graph for the whole run.
+
+The graph of `coman demo` (bridge in lockstep, five impedance processes, the IK, teleop) gets a flood of
+malformed references and solutions, then hypothesis-drawn malformed messages on every subscribed topic and
+invalid values for every parameter of every node (coman_bringup.fuzz; `coman fuzz` is the long run). A monitor
+checks every solution, limb command and applied torque the nodes publish.
+"""
+from __future__ import annotations
+
+import time
+
+import pytest
+
+from coman_bringup.fuzz import FLOOD_TOPICS, Fuzzer, FuzzRun, Monitor, format_table, log_lines, start_graph
+from coman_description import LIMBS
+
+TOPIC_EXAMPLES = 300
+PARAMETER_EXAMPLES = 120
+FLOOD_SECONDS = 4.0
+FLOOD_RATE_HZ = 10000.0
+
+
+@pytest.fixture
+def fuzz_run(graph):
+    start = time.monotonic()
+    start_graph(graph)
+    monitor, fuzzer = Monitor(graph.domain_id), Fuzzer(graph.domain_id)
+    run = FuzzRun(graph, monitor, fuzzer)
+    run.started_wall = start
+    yield run
+    fuzzer.close()
+    monitor.close()
+
+
+def test_malformed_data_on_every_input_crashes_nothing_and_no_bad_value_reaches_a_joint(graph, fuzz_run):
+    run, monitor = fuzz_run, fuzz_run.monitor
+    assert monitor.wait_for(lambda: monitor.checked.get("/cartesian/solution", 0) > 0, 240.0), "no IK solution"
+    assert not run.fuzzer.wait_matched(), "an input topic has no subscriber"
+
+    flood = run.run_flood(FLOOD_SECONDS, FLOOD_RATE_HZ)
+    print(f"flood: {flood['rate_hz']} messages per second achieved (asked {FLOOD_RATE_HZ:g} per topic)")
+    run.run_topics(TOPIC_EXAMPLES)
+    assert run.wait_robot_time(0.3), "the robot's time stopped after the topic fuzz"
+    run.run_parameters(PARAMETER_EXAMPLES)
+    assert run.wait_robot_time(1.0), "the robot's time stopped after the parameter fuzz"
+    report = run.summarize()
+    print(format_table(report))
+
+    assert report["crashed"] == []
+    assert report["nonfinite"] == 0 and report["limit_violations"] == 0 and report["size_errors"] == 0, \
+        report["violation_examples"]
+    assert report["accepted_invalid"] == [] and report["parameters_changed"] == []
+    assert set(report["sent"]) == set(run.fuzzer.strategies)  # every input topic got malformed messages
+    assert sum(report["parameter_sets"].values()) == PARAMETER_EXAMPLES and len(report["parameter_sets"]) == 8
+    for topic in ("/cartesian/solution", *(f"/impedance/{limb}/command" for limb in LIMBS)):
+        assert report["checked"].get(topic, 0) > 100, topic
+
+    # the control rates held through the flood (per robot second: lockstep makes them independent of the load)
+    before, during = flood["before"], flood["during"]
+    assert during["robot_s"] > 0.05, "the robot's time hardly advanced during the flood"
+    assert during["ik_solutions_per_s"] > 0.5 * before["ik_solutions_per_s"]
+    assert during["limb_commands_per_s_min"] > 0.5 * before["limb_commands_per_s_min"]
+
+    # each rejection is logged, naming the input, and throttled (at most 3 lines per input per 2 s)
+    expected = {"sim_bridge": [f"rejected /impedance/{limb}/command" for limb in LIMBS],
+                "impedance_right_leg": ["/cartesian/solution rejected", "/imu/data rejected",
+                                        "/joint_states rejected", "/ft/r_ankle rejected"],
+                "wbc": ["/cartesian/r_wrist/reference", "/cartesian/com/velocity_reference", "/joint_states rejected"],
+                "teleop": ["/cmd_vel rejected", "/teleop/select"]}
+    for process, texts in expected.items():
+        for text in texts:
+            assert log_lines(graph, process, text) > 0, f"{process} logged no rejection of {text}"
+    wall = time.monotonic() - run.started_wall
+    bound = 3 * (wall / 2.0 + 1.0)
+    for topic in FLOOD_TOPICS:
+        process, text = ("wbc", f"{topic} contains NaN") if "reference" in topic else \
+            ("impedance_waist", "/cartesian/solution rejected")
+        assert log_lines(graph, process, text) <= bound, f"{process}: {topic} not throttled"
