@@ -61,7 +61,7 @@ def test_malformed_data_on_every_input_crashes_nothing_and_no_bad_value_reaches_
     assert during["ik_solutions_per_s"] > 0.5 * before["ik_solutions_per_s"]
     assert during["limb_commands_per_s_min"] > 0.5 * before["limb_commands_per_s_min"]
 
-    # each rejection is logged, naming the input, and throttled (at most 3 lines per input per 2 s)
+    # each rejection is logged, naming the input, and throttled (at most 5 lines per input per 2 s)
     expected = {"sim_bridge": [f"rejected /impedance/{limb}/command" for limb in LIMBS],
                 "impedance_right_leg": ["/cartesian/solution rejected", "/imu/data rejected",
                                         "/joint_states rejected", "/ft/r_ankle rejected"],
@@ -71,7 +71,7 @@ def test_malformed_data_on_every_input_crashes_nothing_and_no_bad_value_reaches_
         for text in texts:
             assert log_lines(graph, process, text) > 0, f"{process} logged no rejection of {text}"
     wall = time.monotonic() - run.started_wall
-    bound = 3 * (wall / 2.0 + 1.0)
+    bound = 5 * (wall / 2.0 + 1.0)
     for topic in FLOOD_TOPICS:
         process, text = ("wbc", f"{topic} contains NaN") if "reference" in topic else \
             ("impedance_waist", "/cartesian/solution rejected")

@@ -773,6 +773,7 @@ class FuzzRun:
             "sent": dict(sorted(f.sent.items())), "defects": dict(sorted(f.defects.items())),
             "parameter_sets": dict(sorted(f.parameter_sets.items())), "accepted_invalid": f.accepted_invalid,
             "rejections_logged": rejections_logged(self.graph),
+            "watchdog_trips": log_lines(self.graph, "sim_bridge", "damping only"),
             "crashed": [n for n, alive in self.graph.status().items() if not alive],
             "checked": dict(sorted(m.checked.items())), "nonfinite": m.nonfinite,
             "limit_violations": m.limit_violations, "size_errors": m.size_errors,
@@ -808,6 +809,7 @@ def format_table(report: dict) -> str:
              f"wrong-size outputs      {report['size_errors']}",
              f"invalid params accepted {len(report['accepted_invalid'])}",
              f"params changed          {len(report.get('parameters_changed', []))}",
+             f"watchdog trips (a limb silent 20 ms of robot time: damping)  {report['watchdog_trips']}",
              f"robot time at the end   {report['robot_time_s']:.2f} s"]
     rows += [f"  ! {v}" for v in report["violation_examples"] + report["accepted_invalid"][:10]
              + report.get("parameters_changed", [])[:10]]

@@ -11,7 +11,7 @@ import time
 class ThrottledLogger:
     """At most `burst` lines per key per `period_s`; the lines left out are counted into the next one."""
 
-    def __init__(self, logger, period_s: float = 2.0, burst: int = 3):
+    def __init__(self, logger, period_s: float = 2.0, burst: int = 5):
         self._logger = logger
         self._period = period_s
         self._burst = burst

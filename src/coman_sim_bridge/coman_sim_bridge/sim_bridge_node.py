@@ -303,6 +303,8 @@ class SimBridge(Node):
         deadline = time.perf_counter() + self.lockstep_timeout_s
         self._update_watchdog()  # wait only for limbs still live at t_k
         waiting = [limb for limb in LIMBS if self.watchdog.live[limb]]
+        if not waiting:  # no limb to wait for: still take the commands (a limb coming back) and parameter requests
+            self._drain()
         while waiting and rclpy.ok(context=self.context):
             remaining = deadline - time.perf_counter()
             if remaining <= 0.0:

@@ -47,10 +47,12 @@ GAIN_TASKS = LEVEL_ONE + LOWER_LEVEL
 QUAT_NORM_TOLERANCE = 1e-3
 # a late tick integrates over at most this many nominal periods (after a stall the robot must not lurch)
 MAX_TICK_STRETCH = 4.0
-# The robot's clock (the /joint_states stamps) runs at most this many times faster than the wall clock (the
-# lockstep simulation runs below 1 on these machines, the realtime one at 1), plus a slack for delivery jitter. A
-# stamp further ahead is not the robot's clock: taken, it would stop the ticks until the robot caught up with it.
-MAX_CLOCK_RATE = 20.0
+# The robot's clock (the /joint_states stamps) runs at most this many times faster than the wall clock (lockstep
+# runs below 1 on these machines, realtime at 1), plus a slack for delivery jitter. A stamp further ahead of the
+# IK's clock is not the robot's: taken, it would stop the ticks until the robot's time caught up with it. Within
+# the bound a wrong stamp can pause the ticks by at most the bound (~0.06 s when messages flow: below the limbs'
+# setpoint timeout); after a stall of the IK the bound has grown with the wall time, so a real jump is taken.
+MAX_CLOCK_RATE = 5.0
 CLOCK_SLACK_S = 0.05
 # Position targets farther than this from the pelvis of q_d are out of reach of any COMAN task (the robot is
 # 0.95 m tall): a reference there is an error and would only pull the CoM along.
@@ -108,7 +110,7 @@ class WbcNode(Node):
         self.started = False
         self.start_wall = time.monotonic()
         self.sim_time = 0.0
-        self.clock_wall: float | None = None  # wall time of the latest accepted /joint_states stamp
+        self.clock_wall: float | None = None  # wall time when the IK's clock was last set from a stamp
         self.next_tick = None
         self.last_tick_time = 0.0
         self.seed_time = 0.0
@@ -239,16 +241,11 @@ class WbcNode(Node):
 
     def _on_joint_states(self, msg: JointState):
         stamp, wall = _stamp_s(msg.header.stamp), time.monotonic()
-        if self.clock_wall is not None:  # the IK's clock only moves forward, and not faster than the robot's can
-            ahead = stamp - self.sim_time
-            if ahead < 0.0 or ahead > CLOCK_SLACK_S + MAX_CLOCK_RATE * (wall - self.clock_wall):
-                self.log.warn("joint_states", f"/joint_states rejected: stamped {stamp:.3f} s, "
-                              f"{'before' if ahead < 0.0 else 'too far after'} the robot's time {self.sim_time:.3f} s "
-                              f"({wall - self.clock_wall:.3f} s of wall time ago); not the robot's clock")
-                return
-        err = self.joint_reader.read(msg)
-        if err:
-            self.log.warn("joint_states", f"/joint_states rejected: {err}")
+        reason = self._check_clock(stamp, wall)
+        if reason is None:
+            reason = self.joint_reader.read(msg)
+        if reason:
+            self.log.warn("joint_states", f"/joint_states rejected: {reason}")
             return
         self.sim_time, self.clock_wall = stamp, wall
         if not self.started:
@@ -261,6 +258,19 @@ class WbcNode(Node):
             self.last_tick_time = self.sim_time
             self.next_tick = max(self.next_tick + self.dt, self.sim_time + 0.5 * self.dt)
             self._tick(min(max(elapsed, 0.25 * self.dt), MAX_TICK_STRETCH * self.dt))
+
+    def _check_clock(self, stamp: float, wall: float) -> str | None:
+        """None if `stamp` (received at `wall`) may set the IK's clock: never backwards, never faster than the
+        robot's clock can run (MAX_CLOCK_RATE)."""
+        if self.clock_wall is None:
+            return None
+        if stamp < self.sim_time:
+            return f"stamped {stamp:.3f} s, before the robot's time {self.sim_time:.3f} s"
+        bound = CLOCK_SLACK_S + MAX_CLOCK_RATE * (wall - self.clock_wall)
+        if stamp - self.sim_time > bound:
+            return (f"stamped {stamp:.3f} s, {stamp - self.sim_time:.3f} s after the robot's time {self.sim_time:.3f} s "
+                    f"(at most {bound:.3f} s after {wall - self.clock_wall:.3f} s of wall time): not the robot's clock")
+        return None
 
     def _try_start(self):
         seeded_all = bool(self.seed_reader.received.all())
