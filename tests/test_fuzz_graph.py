@@ -55,17 +55,22 @@ def test_malformed_data_on_every_input_crashes_nothing_and_no_bad_value_reaches_
     for topic in ("/cartesian/solution", *(f"/impedance/{limb}/command" for limb in LIMBS)):
         assert report["checked"].get(topic, 0) > 100, topic
 
-    # the control rates held through the flood (per robot second: lockstep makes them independent of the load)
+    # no stall through the flood: the robot's time advanced, the IK kept publishing, the limbs kept answering.
+    # Per robot second (lockstep), loosely: the flood takes CPU from every subscriber on 2 shared cores, and the IK,
+    # which the bridge does not wait for, gets fewer ticks per robot second (the figures are printed above)
     before, during = flood["before"], flood["during"]
     assert during["robot_s"] > 0.05, "the robot's time hardly advanced during the flood"
-    assert during["ik_solutions_per_s"] > 0.5 * before["ik_solutions_per_s"]
+    assert during["ik_solutions_per_s"] > 0.25 * before["ik_solutions_per_s"]
     assert during["limb_commands_per_s_min"] > 0.5 * before["limb_commands_per_s_min"]
 
     # each rejection is logged, naming the input, and throttled (at most 5 lines per input per 2 s)
+    # (which reasons of one input show depends on the throttle's windows: the reasons themselves are checked in
+    # tests/test_fuzz_libraries.py and by the bridge test below)
     expected = {"sim_bridge": [f"rejected /impedance/{limb}/command" for limb in LIMBS],
                 "impedance_right_leg": ["/cartesian/solution rejected", "/imu/data rejected",
                                         "/joint_states rejected", "/ft/r_ankle rejected"],
-                "wbc": ["/cartesian/r_wrist/reference", "/cartesian/com/velocity_reference", "/joint_states rejected"],
+                "wbc": ["/cartesian/r_wrist/reference", "/cartesian/com/velocity_reference", "from the pelvis",
+                        "/joint_states rejected"],
                 "teleop": ["/cmd_vel rejected", "/teleop/select"]}
     for process, texts in expected.items():
         for text in texts:
@@ -76,3 +81,41 @@ def test_malformed_data_on_every_input_crashes_nothing_and_no_bad_value_reaches_
         process, text = ("wbc", f"{topic} contains NaN") if "reference" in topic else \
             ("impedance_waist", "/cartesian/solution rejected")
         assert log_lines(graph, process, text) <= bound, f"{process}: {topic} not throttled"
+
+
+def test_the_bridge_rejects_future_and_stale_commands_and_takes_back_limbs_that_all_went_silent(graph, ros_node):
+    """Lockstep with every limb silent used to stop the bridge from spinning: no limb could ever come back."""
+    import numpy as np
+    from builtin_interfaces.msg import Time
+    from sensor_msgs.msg import JointState
+
+    from test_sim_bridge_node import STEP_NS, LimbPlayer
+
+    from coman_description import load_description
+
+    desc = load_description()
+    player = LimbPlayer(ros_node)
+    graph.add_sim_bridge(params={"mode": "lockstep", "lockstep_timeout_s": 0.05})
+    player.spin_until(lambda: player.latest_stamp() >= 20 * STEP_NS)
+    waist = desc.limb_index("waist")
+    for sec, reason in ((1000, "after the simulation's time"), (0, "older than the limb's last command")):
+        forged = JointState()  # from the future (another clock), then older than the limb's last command
+        forged.header.stamp = Time(sec=sec, nanosec=0)
+        forged.name = list(desc.limbs["waist"])
+        forged.effort = [1e6] * waist.size  # would be clamped to the effort limit if applied
+        deadline = time.monotonic() + 30.0
+        while not any(reason in w for w in player.warnings):  # sent again: the limb's answers may displace it
+            assert time.monotonic() < deadline, f"no rejection: {reason}"
+            player.publishers["waist"].publish(forged)
+            player.spin_until(lambda: True)
+            player.executor.spin_once(timeout_sec=0.02)
+
+    player.answering = set()
+    silent_at = player.latest_stamp()
+    player.spin_until(lambda: sum("damping only" in w for w in player.warnings) == len(LIMBS)
+                      and player.latest_stamp() >= silent_at + 40 * STEP_NS, timeout=60.0)
+    player.answering = set(LIMBS)
+    player.spin_until(lambda: sum("is live again" in w for w in player.warnings) == len(LIMBS), timeout=60.0)
+    assert graph.nodes["sim_bridge"].alive()
+    applied = np.array([effort[waist] for _, _, _, effort in player.running_states()])
+    assert (np.abs(applied) < desc.effort_limit[waist]).all()  # the forged torque was never applied

@@ -475,7 +475,7 @@ def parameter_strategy(catalogue: dict):
             if descriptor.floating_point_range:
                 r = descriptor.floating_point_range[0]
                 lo, hi = min(r.from_value, r.to_value), max(r.from_value, r.to_value)
-                margin = 1e-6 * max(1.0, abs(lo), abs(hi))
+                margin = 1e-5 * max(1.0, abs(lo), abs(hi))  # rclpy takes values within 1e-6 (relative) of a bound
                 value = draw(st.one_of(st.floats(max_value=lo - margin, allow_infinity=False),
                                        st.floats(min_value=hi + margin, allow_infinity=False)))
                 return node, kind, Parameter(name, kind_type, value)
@@ -553,23 +553,25 @@ class Fuzzer:
         """`examples` hypothesis-drawn messages over all input topics; `clock()` = the robot's time now [s]."""
         from hypothesis import HealthCheck, Phase, given, settings
         from hypothesis import seed as with_seed
-        from hypothesis import strategies as st
 
-        topics = sorted(self.strategies)
-        strategy = st.sampled_from(topics).flatmap(
-            lambda topic: self.strategies[topic][1].map(lambda built: (topic, built)))
-
-        @settings(max_examples=examples, deadline=None, database=None, derandomize=seed is None,
-                  phases=[Phase.generate], suppress_health_check=list(HealthCheck))
-        @given(strategy)
-        def send(example):
-            topic, (defect, build) = example
+        def publish(topic, example):
+            defect, build = example
             self.publishers[topic].publish(build(clock()))
             self.sent[topic] = self.sent.get(topic, 0) + 1
             self.defects[defect] = self.defects.get(defect, 0) + 1
             time.sleep(pace_s)
 
-        (with_seed(seed)(send) if seed is not None else send)()
+        def sender(topic):
+            @settings(max_examples=max(1, examples // len(self.strategies)), deadline=None, database=None,
+                      derandomize=seed is None, phases=[Phase.generate], suppress_health_check=list(HealthCheck))
+            @given(self.strategies[topic][1])
+            def send(example):
+                publish(topic, example)
+            return with_seed(seed)(send) if seed is not None else send
+
+        # one hypothesis run per topic: each topic gets its share (one run over all would favour the first ones)
+        for topic in sorted(self.strategies):
+            sender(topic)()
 
     def catalogue(self, timeout_s: float = 30.0) -> dict:
         """{node: {name: (descriptor, value)}} of every parameter of every node, from its services."""
