@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 from coman_bringup.teleop import Relay
 from coman_description import load_description
 from coman_impedance.controller import SENSOR_STAMP_TOLERANCE_S, LimbImpedance
-from coman_impedance.setpoint import SetpointHold
+from coman_impedance.setpoint import STAMP_TOLERANCE_S, SetpointHold
 from coman_ros.throttle import ThrottledLogger
 
 DESC = load_description()
@@ -79,7 +79,7 @@ def test_the_setpoint_stays_finite_inside_the_limits_and_a_rejected_solution_cha
             np.testing.assert_array_equal(setpoint.qdot_desired, before[1])
             assert setpoint.state == before[2]
         elif stamp is not None:
-            assert abs(stamp - now) <= 0.1
+            assert abs(stamp - now) <= STAMP_TOLERANCE_S
         assert np.isfinite(setpoint.q_desired).all() and np.isfinite(setpoint.qdot_desired).all()
         assert (setpoint.q_desired >= DESC.lower[index] - 1e-6).all()
         assert (setpoint.q_desired <= DESC.upper[index] + 1e-6).all()

@@ -222,13 +222,13 @@ def message_strategies():
     text = st.text(st.characters(blacklist_categories=("Cs",), blacklist_characters="\x00"), max_size=30)
     unknown_joint = text.filter(lambda s: s not in joints)
     unknown_frame = text.filter(lambda s: s not in frames)
-    # old or future: absolute (0, anything an int32 second allows) or relative to the robot's time (resolved at
-    # publish time), at least 0.5 s away: beyond every tolerance of the nodes
+    # old or future: absolute (0, or 1e4 s up to what an int32 second allows) or relative to the robot's time (resolved at
+    # publish time), at least 1 s away: beyond every tolerance of the nodes (0.5 s)
     bad_stamp = st.one_of(
         st.just(("abs", 0.0)),
-        st.tuples(st.just("abs"), st.floats(0.0, 2.0**31 - 1)),
-        st.tuples(st.just("rel"), st.floats(-1e4, -0.5)),
-        st.tuples(st.just("rel"), st.floats(0.5, 1e4)),
+        st.tuples(st.just("abs"), st.floats(1e4, 2.0**31 - 1)),
+        st.tuples(st.just("rel"), st.floats(-1e4, -1.0)),
+        st.tuples(st.just("rel"), st.floats(1.0, 1e4)),
     )
     any_stamp = st.one_of(bad_stamp, st.just(("rel", 0.0)))
 

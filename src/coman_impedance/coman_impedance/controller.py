@@ -18,7 +18,9 @@ LEGS = ("right_leg", "left_leg")
 NO_CONTACT = (False,) * len(FEET)
 # The bridge stamps the IMU and F/T samples of a step like its /joint_states: a sample stamped further than this
 # from the robot's time (the stamp of the latest joint state) is stale or from another clock, and is rejected.
-SENSOR_STAMP_TOLERANCE_S = 0.05
+# Not tighter: in realtime mode on a loaded machine a limb handles its joint states up to ~0.15 s late (measured)
+# while the newest sensor sample is current.
+SENSOR_STAMP_TOLERANCE_S = 0.5
 
 
 class LimbImpedance:

@@ -4,8 +4,8 @@
 - Each solution (names and positions of all the robot's joints, velocities optional) replaces this limb's
   q_desired and qdot_desired; a malformed one (NaN/inf, wrong sizes, unknown or repeated names, this limb's
   joints missing, a position of this limb outside its joint limits or a velocity above its velocity limit, a
-  stamp more than `timeout_s` away from the robot's time) is rejected with a reason and the last good setpoint
-  stays. So the setpoint is always inside the joint limits: the measured posture held at start is clipped to
+  stamp more than STAMP_TOLERANCE_S away from the robot's time) is rejected with a reason and the last good
+  setpoint stays. So the setpoint is always inside the joint limits: the measured posture held at start is clipped to
   them too (a simulated or real joint can sit a little beyond its limit).
 - When solutions stop for longer than `timeout_s` of the robot's time, qdot_desired drops to zero and
   q_desired stays where it is, indefinitely: nothing integrates, so nothing drifts.
@@ -17,6 +17,9 @@ import numpy as np
 # Slack on the limits: the IK clips q_d to them exactly, another IK may round.
 POSITION_TOLERANCE = 1e-6  # rad
 VELOCITY_TOLERANCE = 1e-6  # rad/s
+# A solution stamped further than this from the robot's time is stale or from another clock. Not tighter: in
+# realtime mode on a loaded machine the IK's solutions and a limb's joint states are up to ~0.15 s apart (measured).
+STAMP_TOLERANCE_S = 0.5
 
 
 class SetpointHold:
@@ -84,9 +87,8 @@ class SetpointHold:
         if too_fast.any():
             k = int(np.flatnonzero(too_fast)[0])
             return f"velocity {qdot_limb[k]:.6g} of {self.joint_names[k]} exceeds its limit {self._velocity_limit[k]:.6g}"
-        if stamp is not None and abs(stamp - now) > self.timeout_s:
-            return (f"stamped {stamp:.3f} s, more than {self.timeout_s:g} s (the setpoint timeout) from the robot's "
-                    f"time {now:.3f} s")
+        if stamp is not None and abs(stamp - now) > STAMP_TOLERANCE_S:
+            return f"stamped {stamp:.3f} s, more than {STAMP_TOLERANCE_S:g} s from the robot's time {now:.3f} s"
         self.q_desired[:] = q_limb
         self.qdot_desired[:] = qdot_limb
         self._solution_time = now

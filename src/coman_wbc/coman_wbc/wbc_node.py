@@ -48,12 +48,13 @@ QUAT_NORM_TOLERANCE = 1e-3
 # a late tick integrates over at most this many nominal periods (after a stall the robot must not lurch)
 MAX_TICK_STRETCH = 4.0
 # The robot's clock (the /joint_states stamps) runs at most this many times faster than the wall clock (lockstep
-# runs below 1 on these machines, realtime at 1), plus a slack for delivery jitter. A stamp further ahead of the
-# IK's clock is not the robot's: taken, it would stop the ticks until the robot's time caught up with it. Within
-# the bound a wrong stamp can pause the ticks by at most the bound (~0.06 s when messages flow: below the limbs'
-# setpoint timeout); after a stall of the IK the bound has grown with the wall time, so a real jump is taken.
+# runs below 1 on these machines, realtime at 1), plus a slack: a late IK takes queued, older states and then a
+# current one (realtime on a loaded machine: 0.15 s apart within 12 ms of wall time, measured). A stamp further
+# ahead of the IK's clock is not the robot's: taken, it would stop the ticks until the robot's time caught up with
+# it. Within the bound a wrong stamp pauses the ticks by at most the bound (the limbs hold meanwhile); after a
+# stall of the IK the bound has grown with the wall time, so a real jump is taken.
 MAX_CLOCK_RATE = 5.0
-CLOCK_SLACK_S = 0.05
+CLOCK_SLACK_S = 0.5
 # Position targets farther than this from the pelvis of q_d are out of reach of any COMAN task (the robot is
 # 0.95 m tall): a reference there is an error and would only pull the CoM along.
 WORKSPACE_RADIUS_M = 1.0
