@@ -8,6 +8,7 @@
   coman teleop                                                    keyboard teleoperation of a wrist, foot or the CoM
   coman target r_wrist --dx 0.05                                  one reference relative to the current one
   coman push   [--cases stiff,soft,anisotropic] [--axes x,y,z]    Cartesian stiffness at the wrist, checked by pushing it
+  coman fuzz   [--examples N] [--flood-seconds S] [--seed K]      malformed data on every input, summary table
 
 Every node runs in its own process with the graph environment of coman_bringup.env.
 """
@@ -114,6 +115,11 @@ def cmd_push(args) -> int:
 
     return run_push(args)
 
+def cmd_fuzz(args) -> int:
+    from coman_bringup.fuzz import main as run_fuzz
+
+    return run_fuzz(args)
+
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="coman", description=__doc__,
@@ -161,6 +167,12 @@ def main(argv=None) -> int:
 
     add_push_arguments(push)
     push.set_defaults(func=cmd_push)
+
+    fuzz = sub.add_parser("fuzz", help="malformed data on every topic and parameter of the live graph; summary table")
+    from coman_bringup.fuzz import add_arguments as fuzz_arguments
+
+    fuzz_arguments(fuzz)
+    fuzz.set_defaults(func=cmd_fuzz)
     args = parser.parse_args(argv)
     return args.func(args)
 

@@ -15,11 +15,17 @@ class RobotClock:
         self._last_wall: float | None = None
         self.silent = False  # a silence has been reported and no state has come since
 
+    def is_restart(self, stamp_s: float, wall_s: float) -> bool:
+        """Whether a joint state stamped `stamp_s` arriving at `wall_s` would start a new robot session (an
+        earlier stamp after a silence); changes nothing."""
+        gap = 0.0 if self._last_wall is None else wall_s - self._last_wall
+        return self.latest is not None and stamp_s < self.latest and gap >= self.restart_silence_s
+
     def observe(self, stamp_s: float, wall_s: float) -> tuple[bool, float]:
         """A joint state stamped `stamp_s` arrived at wall time `wall_s`: (new robot session, silence before it
         [s, wall])."""
         gap = 0.0 if self._last_wall is None else wall_s - self._last_wall
-        restarted = (self.latest is not None and stamp_s < self.latest and gap >= self.restart_silence_s)
+        restarted = self.is_restart(stamp_s, wall_s)
         self.latest, self._last_wall, self.silent = stamp_s, wall_s, False
         return restarted, gap
 

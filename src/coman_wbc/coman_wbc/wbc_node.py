@@ -48,6 +48,17 @@ GAIN_TASKS = LEVEL_ONE + LOWER_LEVEL
 QUAT_NORM_TOLERANCE = 1e-3
 # a late tick integrates over at most this many nominal periods (after a stall the robot must not lurch)
 MAX_TICK_STRETCH = 4.0
+# The robot's clock (the /joint_states stamps) runs at most this many times faster than the wall clock (lockstep
+# runs below 1 on these machines, realtime at 1), plus a slack: a late IK takes queued, older states and then a
+# current one (realtime on a loaded machine: 0.15 s apart within 12 ms of wall time, measured). A stamp further
+# ahead of the IK's clock is not the robot's: taken, it would stop the ticks until the robot's time caught up with
+# it. Within the bound a wrong stamp pauses the ticks by at most the bound (the limbs hold meanwhile); after a
+# stall of the IK the bound has grown with the wall time, so a real jump is taken.
+MAX_CLOCK_RATE = 5.0
+CLOCK_SLACK_S = 0.5
+# Position targets farther than this from the pelvis of q_d are out of reach of any COMAN task (the robot is
+# 0.95 m tall): a reference there is an error and would only pull the CoM along.
+WORKSPACE_RADIUS_M = 1.0
 
 
 def _stamp_s(stamp) -> float:
@@ -99,6 +110,7 @@ class WbcNode(Node):
         self.robot_clock = RobotClock()
         self.create_timer(0.25, self._check_silence)
         self.sim_time = 0.0
+        self.clock_wall: float | None = None  # wall time when the IK's clock was last set from a stamp
         self.next_tick = None
         self.last_tick_time = 0.0
         self.seed_time = 0.0
@@ -264,11 +276,16 @@ class WbcNode(Node):
                 "ticking; q_d is kept for when they return")
 
     def _on_joint_states(self, msg: JointState):
-        err = self.joint_reader.read(msg)
-        if err:
-            self.log.warn("joint_states", f"/joint_states rejected: {err}")
+        stamp, wall = _stamp_s(msg.header.stamp), time.monotonic()
+        if self.robot_clock.is_restart(stamp, wall):
+            self.clock_wall = None  # a new robot session (its clock starts again): the IK's clock follows it
+        reason = self._check_clock(stamp, wall)
+        if reason is None:
+            reason = self.joint_reader.read(msg)
+        if reason:
+            self.log.warn("joint_states", f"/joint_states rejected: {reason}")
             return
-        self.sim_time = _stamp_s(msg.header.stamp)
+        self.sim_time, self.clock_wall = stamp, wall
         self._observe_clock(self.sim_time)
         if not self.started:
             self._try_start()
@@ -280,6 +297,19 @@ class WbcNode(Node):
             self.last_tick_time = self.sim_time
             self.next_tick = max(self.next_tick + self.dt, self.sim_time + 0.5 * self.dt)
             self._tick(min(max(elapsed, 0.25 * self.dt), MAX_TICK_STRETCH * self.dt))
+
+    def _check_clock(self, stamp: float, wall: float) -> str | None:
+        """None if `stamp` (received at `wall`) may set the IK's clock: never backwards, never faster than the
+        robot's clock can run (MAX_CLOCK_RATE)."""
+        if self.clock_wall is None:
+            return None
+        if stamp < self.sim_time:
+            return f"stamped {stamp:.3f} s, before the robot's time {self.sim_time:.3f} s"
+        bound = CLOCK_SLACK_S + MAX_CLOCK_RATE * (wall - self.clock_wall)
+        if stamp - self.sim_time > bound:
+            return (f"stamped {stamp:.3f} s, {stamp - self.sim_time:.3f} s after the robot's time {self.sim_time:.3f} s "
+                    f"(at most {bound:.3f} s after {wall - self.clock_wall:.3f} s of wall time): not the robot's clock")
+        return None
 
     def _try_start(self):
         seeded_all = bool(self.seed_reader.received.all())
@@ -365,8 +395,9 @@ class WbcNode(Node):
             return None
         return self.ik.model.frame_placement(self.ik.q, frame_id)
 
-    def _accept(self, topic: str, topic_task: str, values: np.ndarray, frame_id: str):
-        """(stack task, frame in world) for a reference on `topic`, or None after a clear, throttled reason."""
+    def _accept(self, topic: str, topic_task: str, values: np.ndarray, frame_id: str, position: bool = False):
+        """(stack task, frame in world) for a reference on `topic`, or None after a clear, throttled reason.
+        `position`: values[:3] is a position target, which must be within WORKSPACE_RADIUS_M of the pelvis."""
         if not np.isfinite(values).all():
             self.log.warn(f"nan_{topic}", f"{topic} contains NaN or inf; ignored")
             return None
@@ -375,6 +406,12 @@ class WbcNode(Node):
             self.log.warn(f"frame_{topic}", f"{topic}: unknown frame {frame_id!r} (world or a frame of the URDF); "
                           "ignored")
             return None
+        if position:
+            distance = float(np.linalg.norm(frame.act(values[:3]) - self.ik.q[:3]))
+            if not distance <= WORKSPACE_RADIUS_M:  # also catches an overflow to inf
+                self.log.warn(f"far_{topic}", f"{topic}: target {distance:.3g} m from the pelvis, beyond the "
+                              f"{WORKSPACE_RADIUS_M:g} m any task can reach; ignored")
+                return None
         task = self._stack_task(topic_task)
         return None if task is None else (task, frame)
 
@@ -385,7 +422,7 @@ class WbcNode(Node):
         topic = f"/cartesian/{topic_task}/reference"
         p, o = msg.pose.position, msg.pose.orientation
         values = np.array([p.x, p.y, p.z, o.x, o.y, o.z, o.w])
-        accepted = self._accept(topic, topic_task, values, msg.header.frame_id)
+        accepted = self._accept(topic, topic_task, values, msg.header.frame_id, position=True)
         if accepted is None:
             return
         task, frame = accepted
