@@ -7,6 +7,7 @@
     contact_force_threshold: 40.0   # an ankle F_z above this puts the foot in stance
     contact_force_hysteresis: 20.0  # ... and it leaves stance below threshold - hysteresis
     setpoint_timeout: 0.1           # no /cartesian/solution for this long: hold q_d, qdot_d = 0
+    solution_blend_s: 0.5           # the first solution after a (re)start is blended in from the held posture
     gain_ramp_s: 0.5                # every gain change is ramped over this robot time
     gain_scale: 1.0                 # limb-wide: stiffness x s, damping x sqrt(s)
     gain_profile: nominal           # nominal | stiff | soft (config/impedance_profiles.yaml), switchable online

@@ -298,6 +298,36 @@ def test_limb_controller_restarted_on_a_running_robot_ramps_its_torque_in(gravit
     np.testing.assert_allclose(fresh.step(q, qdot, 0.0, applied), law_torque, atol=1e-9)
 
 
+def test_a_limb_restarted_under_a_running_ik_blends_its_solution_in(gravity):
+    """The arm sagged 0.03 rad on the watchdog's damping; the restarted node holds that, then the IK's q_d (the
+    pre-sag posture) arrives: q_desired moves there over solution_blend_s, so the torque has no step."""
+    stiffness, damping = config_gains()
+    index = DESC.limb_index("right_arm")
+    q_ik = DESC.home.copy()
+    q_sagged = q_ik.copy()
+    q_sagged[index] -= 0.03
+    qdot = np.zeros(DESC.n_joints)
+    names = list(DESC.joint_names)
+    zero_velocity = [0.0] * DESC.n_joints
+    for blend_s, bound in ((0.5, 0.2), (0.0, None)):
+        controller = LimbImpedance("right_arm", stiffness, damping, gravity=gravity, startup_ramp_s=0.0,
+                                   solution_blend_s=blend_s)
+        taus = []
+        for k in range(800):
+            now = 5.0 + 0.001 * k
+            if k >= 10 and k % 4 == 0:  # the IK at 250 Hz from the 10th step on
+                assert controller.offer_solution(names, list(q_ik), zero_velocity) is None
+            taus.append(controller.step(q_sagged, qdot, now).copy())
+        step = np.abs(np.diff(np.array(taus), axis=0)).max()
+        jump = max(stiffness[j] for j in DESC.limbs["right_arm"]) * 0.03  # Kq x sag at once
+        np.testing.assert_allclose(controller.setpoint.q_desired, q_ik[index], atol=1e-12)
+        if bound is None:
+            assert step > 0.9 * jump  # without the blend: the step the fault test measured
+        else:
+            assert step < bound * jump * 0.004 / blend_s * 5  # one 4 ms solution period of the 0.5 s blend (x5)
+            assert step < 0.1 * jump
+
+
 # ---- closed loop in MuJoCo ----------------------------------------------------------------------------------
 @pytest.mark.parametrize("damped_arm", [None, "right_arm"])
 def test_coman_stands_10_s_in_simulation_with_one_step_of_delay(damped_arm):

@@ -34,7 +34,7 @@ class LimbImpedance:
     def __init__(self, limb: str, stiffness: Mapping[str, float], damping: Mapping[str, float], *,
                  gravity_compensation: bool = True, contact_force_threshold: float = 40.0,
                  contact_force_hysteresis: float = 20.0, setpoint_timeout_s: float = 0.1, startup_ramp_s: float = 0.2,
-                 gain_ramp_s: float = 0.5, gravity=None):
+                 gain_ramp_s: float = 0.5, solution_blend_s: float = 0.5, gravity=None):
         desc = load_description()
         self.limb = limb
         self.joint_names = desc.limbs[limb]
@@ -44,7 +44,7 @@ class LimbImpedance:
         self.stance = StanceDetector(contact_force_threshold, contact_force_hysteresis)
         self.setpoint = SetpointHold(self.joint_names, desc.joint_names, setpoint_timeout_s,
                                      lower=desc.lower[self._index], upper=desc.upper[self._index],
-                                     velocity_limit=desc.velocity_limit[self._index])
+                                     velocity_limit=desc.velocity_limit[self._index], blend_s=solution_blend_s)
         self.law = ImpedanceLaw([stiffness[j] for j in self.joint_names], [damping[j] for j in self.joint_names],
                                 desc.effort_limit[self._index])
         self.gain_ramp = GainRamp(self.law.stiffness, self.law.damping, gain_ramp_s)

@@ -79,10 +79,15 @@ class ImpedanceNode(Node):
         ramp = declare(self, "startup_ramp_s", 0.2, "at start, the torque ramps from what the joints get (the "
                        "/joint_states effort) to the law over this robot time (s); 0 = no ramp",
                        low=0.0, high=5.0, read_only=True)
+        blend = declare(self, "solution_blend_s", 0.5, "the first /cartesian/solution after this node (re)started "
+                        "is blended in from the held measured posture over this robot time (s), so a limb restarted "
+                        "under a running IK takes its q_d without a torque step; 0 = at once",
+                        low=0.0, high=5.0, read_only=True)
         self.controller = LimbImpedance(limb, dict(zip(joints, stiffness)), dict(zip(joints, damping)),
                                         gravity_compensation=gravity_compensation,
                                         contact_force_threshold=threshold, contact_force_hysteresis=hysteresis,
-                                        setpoint_timeout_s=timeout, startup_ramp_s=ramp, gain_ramp_s=gain_ramp)
+                                        setpoint_timeout_s=timeout, startup_ramp_s=ramp, gain_ramp_s=gain_ramp,
+                                        solution_blend_s=blend)
         self.add_pre_set_parameters_callback(self._expand_profile)
         self.add_on_set_parameters_callback(self._check_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)

@@ -7,6 +7,10 @@
   stamp more than STAMP_TOLERANCE_S away from the robot's time) is rejected with a reason and the last good
   setpoint stays. So the setpoint is always inside the joint limits: the measured posture held at start is clipped to
   them too (a simulated or real joint can sit a little beyond its limit).
+- The first solution after the limb (re)started holding its measured posture is blended in over `blend_s` of
+  robot time (q_desired moves linearly from the held posture to the IK's, qdot_desired scaled alike): a limb
+  restarted while the IK runs held where its arm sagged on the watchdog's damping, and the IK's q_d is where the
+  arm was before, so taking it at once is a torque step of Kq times the sag (0.8-4.4 N m measured on an arm).
 - When solutions stop for longer than `timeout_s` of the robot's time, qdot_desired drops to zero and
   q_desired stays where it is, indefinitely: nothing integrates, so nothing drifts.
 """
@@ -26,7 +30,7 @@ class SetpointHold:
     WAITING, MEASURED, FOLLOWING, HOLDING = "waiting", "measured", "following", "holding"
 
     def __init__(self, joint_names, robot_joint_names, timeout_s: float, lower=None, upper=None,
-                 velocity_limit=None):
+                 velocity_limit=None, blend_s: float = 0.0):
         """`lower`, `upper`, `velocity_limit`: this limb's joint limits (default: none)."""
         self.joint_names = tuple(joint_names)
         self._robot_joints = frozenset(robot_joint_names)
@@ -40,6 +44,11 @@ class SetpointHold:
         self._velocity_limit = np.full(n, np.inf) if velocity_limit is None else np.array(velocity_limit, dtype=float)
         self.q_desired = np.zeros(n)
         self.qdot_desired = np.zeros(n)
+        self.blend_s = float(blend_s)
+        self._blend_from = np.zeros(n)
+        self._blend_start: float | None = None  # robot time the blend began; None: not blending
+        self._target_q = np.zeros(n)
+        self._target_qdot = np.zeros(n)
         self.state = self.WAITING
         self._solution_time = 0.0
         self._cached_names: list | None = None
@@ -55,14 +64,18 @@ class SetpointHold:
         """A new robot session (the robot restarted): forget the setpoint, hold the next measured posture."""
         self.qdot_desired[:] = 0.0
         self._solution_time = 0.0
+        self._blend_start = None
         self.state = self.WAITING
 
     def update_time(self, now: float) -> None:
         """Advance to the robot's time `now` (s): a solution older than the timeout stops moving the setpoint."""
         if now < self._solution_time:  # the clock restarted (a new simulation): count from here
             self._solution_time = now
+        if self._blend_start is not None:
+            self._blend(now)
         if self.state == self.FOLLOWING and now - self._solution_time > self.timeout_s:
             self.qdot_desired[:] = 0.0
+            self._target_qdot[:] = 0.0
             self.state = self.HOLDING
 
     def offer(self, names, position, velocity, now: float, stamp: float | None = None) -> str | None:
@@ -95,11 +108,30 @@ class SetpointHold:
             return f"velocity {qdot_limb[k]:.6g} of {self.joint_names[k]} exceeds its limit {self._velocity_limit[k]:.6g}"
         if stamp is not None and abs(stamp - now) > STAMP_TOLERANCE_S:
             return f"stamped {stamp:.3f} s, more than {STAMP_TOLERANCE_S:g} s from the robot's time {now:.3f} s"
-        self.q_desired[:] = q_limb
-        self.qdot_desired[:] = qdot_limb
+        if self.state == self.MEASURED and self.blend_s > 0.0:
+            np.copyto(self._blend_from, self.q_desired)
+            self._blend_start = now
         self._solution_time = now
         self.state = self.FOLLOWING
+        if self._blend_start is None:
+            self.q_desired[:] = q_limb
+            self.qdot_desired[:] = qdot_limb
+        else:
+            self._target_q[:] = q_limb
+            self._target_qdot[:] = qdot_limb
+            self._blend(now)
         return None
+
+    def _blend(self, now: float) -> None:
+        """q_desired on the line from the held posture to the latest solution, `(now - start) / blend_s` of the
+        way (robot time); the blend ends there."""
+        s = min(max((now - self._blend_start) / self.blend_s, 0.0), 1.0)
+        np.subtract(self._target_q, self._blend_from, out=self.q_desired)
+        self.q_desired *= s
+        self.q_desired += self._blend_from
+        np.multiply(self._target_qdot, s, out=self.qdot_desired)
+        if s >= 1.0:
+            self._blend_start = None
 
     def _slots(self, names) -> np.ndarray | str:
         """Message indices of this limb's joints (cached while the name list stays the same), or a reason."""
