@@ -50,11 +50,13 @@ from ik.protocol import AT_BEST_MARGIN, DT, N_GOALS, STEPS, SUCCESS, Evaluator, 
 MOVING = 100   # the first steps of every goal (the arm moving): their median is printed too
 HELD = 1e-3, 1e-2   # m, rad: a constraint or held level counts as held at the end within these
 VARIANTS = {  # extra rows: the cascade of QPs (one per level) instead of DAQP's one-call hierarchy (the
-    # default), and L4 with a larger regularisation
+    # default), and the strict hierarchies with a larger regularisation (mu 1e-2: every L4 goal at best)
     "L2/cascade": dict(name="L2", hierarchy="cascade", tag="cascade"),
     "L3/cascade": dict(name="L3", hierarchy="cascade", tag="cascade"),
     "L4/cascade": dict(name="L4", hierarchy="cascade", tag="cascade"),
-    "L4/mu": dict(name="L4", mu=1e-3, tag="mu 1e-3"),
+    "L2/mu": dict(name="L2", mu=1e-2, tag="mu 1e-2"),
+    "L3/mu": dict(name="L3", mu=1e-2, tag="mu 1e-2"),
+    "L4/mu": dict(name="L4", mu=1e-2, tag="mu 1e-2"),
 }
 REF_SET = {"L1": "feet", "L2": "feet", "L3": "com", "L4": "com+l_wrist", "paper": "feet"}
 OPENSOT_QP_L4 = 245.0  # us, OpenSoT (C++) QPs alone on L4, as published
@@ -161,7 +163,7 @@ def main():
     q0 = rm.home_configuration()
     ev = Evaluator(rm, q0)
     goals = make_goals(ev.p_r0, args.seed, args.goals)
-    names = ["L1", "L2", "L3", "L4", "paper", "L2/cascade", "L3/cascade", "L4/cascade", "L4/mu",
+    names = ["L1", "L2", "L3", "L4", "paper", "L2/cascade", "L3/cascade", "L4/cascade", "L2/mu", "L3/mu", "L4/mu",
              "pink:daqp", "pink:proxqp", "mink:daqp", "mink:proxqp"]
     if args.only:
         names = [n for n in args.only.split(",") if n]
