@@ -320,6 +320,30 @@ def message_strategies():
         return defect, build
 
     @st.composite
+    def external_wrench(draw):
+        # (a valid push is not malformed: only bad ones are sent, and the robot must not feel them)
+        defect = draw(st.sampled_from(["nan", "unknown link", "huge force", "huge torque"]))
+        body = draw(text.filter(lambda s: s.strip() not in ("", "world"))) if defect == "unknown link" else "r_wrist"
+        values = [0.0] * 6
+        if defect == "nan":
+            values[draw(st.integers(0, 5))] = draw(nonfinite)
+        elif defect == "huge force":
+            values[draw(st.integers(0, 2))] = draw(st.floats(1e3, 1e12))
+        elif defect == "huge torque":
+            values[draw(st.integers(3, 5))] = draw(st.floats(1e3, 1e12))
+        else:
+            values[2] = 1.0
+
+        def build(now_s):
+            msg = WrenchStamped()
+            _set_stamp(msg.header, now_s)
+            msg.header.frame_id = body
+            f, m = msg.wrench.force, msg.wrench.torque
+            f.x, f.y, f.z, m.x, m.y, m.z = values
+            return msg
+        return defect, build
+
+    @st.composite
     def pose(draw, task: str):
         defects = ["nan", "unknown frame", "out of reach"] + ([] if task == "com" else ["non-unit quaternion"])
         defect = draw(st.sampled_from(defects))
@@ -395,6 +419,7 @@ def message_strategies():
         "/imu/data": (Imu, imu()),
         "/ft/l_ankle": (WrenchStamped, wrench()),
         "/ft/r_ankle": (WrenchStamped, wrench()),
+        "/sim/external_wrench": (WrenchStamped, external_wrench()),
         "/cartesian/solution": (JointState, joint_states("all", robot_defects + ["beyond limits", "stamp"])),
         "/cmd_vel": (Twist, cmd_vel()),
         "/teleop/select": (String, select()),

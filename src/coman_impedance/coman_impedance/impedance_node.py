@@ -133,8 +133,10 @@ class ImpedanceNode(Node):
         """gain_profile := P becomes P's gains for this limb's joints, in the same (atomic) change; gains named
         explicitly in that change win."""
         profile = next((p.value for p in params if p.name == "gain_profile"), None)
-        if profile not in self._profiles:
-            return params  # no profile in this change, or an unknown one (rejected by _check_parameters)
+        # (this runs before rclpy checks the types: a value of the wrong type, e.g. a list, passes through
+        # untouched and rclpy rejects it; found by coman fuzz)
+        if not isinstance(profile, str) or profile not in self._profiles:
+            return params  # no profile in this change, an unknown one (rejected by _check_parameters), a wrong type
         named = {p.name for p in params}
         factors = dict(zip(("stiffness", "damping"), self._profiles[profile][self.limb]))
         extra = [Parameter(f"{kind}.{j}", value=value * factors[kind]) for kind, gains in self._nominal.items()
