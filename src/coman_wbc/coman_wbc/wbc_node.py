@@ -91,10 +91,12 @@ class WbcNode(Node):
         self.create_subscription(Imu, "/imu/data", self._on_imu, qos)
         self._subscribe_seeds()
         for task in CARTESIAN_TOPICS + ("com",):
+            # depth 1: a reference replaces the one before, so only the latest matters; under a flood the
+            # older ones are dropped inside DDS instead of being deserialised and refused in Python
             self.create_subscription(PoseStamped, f"/cartesian/{task}/reference",
-                                     lambda m, t=task: self._on_reference(t, m), QoSProfile(depth=10))
+                                     lambda m, t=task: self._on_reference(t, m), qos)
             self.create_subscription(TwistStamped, f"/cartesian/{task}/velocity_reference",
-                                     lambda m, t=task: self._on_velocity_reference(t, m), QoSProfile(depth=10))
+                                     lambda m, t=task: self._on_velocity_reference(t, m), qos)
 
         self.solution_pub = self.create_publisher(JointState, "/cartesian/solution", qos)
         self.solution = make_joint_state(self.desc.joint_names)
