@@ -117,8 +117,9 @@ def test_bad_references_are_rejected_and_change_nothing(graph, recorder, probe):
     not_unit.pose.orientation.w = 2.0
     bad.append(not_unit)
     t0 = recorder.latest_joint_stamp
-    for msg in bad:
+    for k, msg in enumerate(bad):  # one at a time: the IK keeps only the latest reference (depth 1)
         probe.send(msg)
+        assert wait_sim_time(recorder, graph, t0 + 0.3 * (k + 1), timeout_s=120.0)
     assert wait_sim_time(recorder, graph, t0 + 1.5, timeout_s=120.0)
     assert all(graph.status().values())
     recent = np.array([q for t, q in probe.solutions if t >= t0])
