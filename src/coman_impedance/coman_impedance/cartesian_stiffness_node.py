@@ -24,7 +24,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile
 from sensor_msgs.msg import JointState
 
 from coman_description.robot import load_description
-from coman_impedance.cartesian_stiffness import FRAMES, CartesianStiffness, StiffnessSolution
+from coman_impedance.cartesian_stiffness import FRAMES, CartesianStiffness, StiffnessSolution, stiffness_matrix
 from coman_ros.joint_state import JointStateReader
 from coman_ros.params import check_choice, declare
 from coman_ros.run import run_node
@@ -74,6 +74,10 @@ class CartesianStiffnessNode(Node):
         stiffness = self._value(new, "stiffness")
         if stiffness is None or len(stiffness) == 0:
             return SetParametersResult(successful=True)  # no stiffness requested yet
+        try:  # a malformed request is refused for what it is, whether or not a configuration is known yet
+            stiffness_matrix(stiffness)
+        except ValueError as err:
+            return SetParametersResult(successful=False, reason=str(err))
         if self._latest_state is None:
             return SetParametersResult(successful=False, reason="no /joint_states yet: the configuration is unknown")
         reason = self._joint_states.read(self._latest_state)
