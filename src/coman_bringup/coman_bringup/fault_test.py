@@ -28,6 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
+from coman_bringup.background import BackgroundNode
 from coman_bringup.demo import REF_TIMEOUT_S, Demo, DemoError, Timing
 
 FAULTS = ("ik", "limb", "bridge", "offboard")
@@ -364,24 +365,21 @@ def run_bridge_restart(run: FaultRun, down_s: float = 2.0, wrist_dx: float = 0.0
 
 
 # ---------------------------------------------------------------------------------------------- the offboard IK
-class Probe:
+class Probe(BackgroundNode):
     """A subscriber in the robot's namespace counting what the impostor sends (its own context and thread)."""
 
-    def __init__(self, domain_id: int):
-        import threading
+    spin_timeout_s = 0.05
 
-        import rclpy
+    def __init__(self, domain_id: int):
         from geometry_msgs.msg import PoseStamped
         from sensor_msgs.msg import JointState
 
         from coman_bringup.impostor import MARK
-        from coman_ros.run import make_executor
 
-        self.context = rclpy.context.Context()
-        rclpy.init(context=self.context, domain_id=domain_id)
-        self.node = rclpy.create_node("robot_probe", context=self.context)
+        super().__init__(domain_id, "robot_probe")
         self.counts = {"solution": 0, "reference": 0}
         self.names_seen: set[str] = set()
+        self._next_names = 0.0
 
         def on_solution(msg):
             if msg.header.frame_id == MARK:
@@ -392,34 +390,16 @@ class Probe:
 
         self.node.create_subscription(JointState, "/cartesian/solution", on_solution, 10)
         self.node.create_subscription(PoseStamped, "/cartesian/r_wrist/reference", on_reference, 10)
-        self.executor = make_executor(self.context)
-        self.executor.add_node(self.node)
-        self._running = True
-        self._thread = threading.Thread(target=self._spin, daemon=True)
-        self._thread.start()
+        self.start_spinning()
 
-    def _spin(self):
-        import rclpy
-
-        next_names = 0.0
-        while self._running and rclpy.ok(context=self.context):
-            self.executor.spin_once(timeout_sec=0.05)
-            if time.monotonic() >= next_names:
-                next_names = time.monotonic() + 0.2
-                self.names_seen.update(self.node.get_node_names())
+    def after_spin(self):
+        if time.monotonic() >= self._next_names:
+            self._next_names = time.monotonic() + 0.2
+            self.names_seen.update(self.node.get_node_names())
 
     def reset(self):
         self.counts = {"solution": 0, "reference": 0}
         self.names_seen = set()
-
-    def close(self):
-        import rclpy
-
-        self._running = False
-        self._thread.join(timeout=2.0)
-        self.executor.shutdown()
-        self.node.destroy_node()
-        rclpy.try_shutdown(context=self.context)
 
 
 def link_cut(run: FaultRun, link, cut_s: float, k: int, robot_time: bool = True) -> dict:

@@ -36,6 +36,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from coman_bringup.background import BackgroundNode
 from coman_description import LIMBS, load_description
 
 FUZZ_MARK = "fuzz"
@@ -68,7 +69,7 @@ class Violation:
     stamp_s: float
 
 
-class Monitor:
+class Monitor(BackgroundNode):
     """Checks everything the nodes publish towards the joints; counts the messages per stamp for the rates.
 
     Its own rclpy context and executor thread (like coman_bringup.recorder.Recorder). `latest_joint_stamp` and
@@ -76,17 +77,14 @@ class Monitor:
     """
 
     def __init__(self, domain_id: int):
-        import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.qos import QoSProfile
         from sensor_msgs.msg import JointState
 
+        super().__init__(domain_id, "fuzz_monitor")
         desc = _desc()
         self.desc = desc
-        self.context = rclpy.context.Context()
-        rclpy.init(context=self.context, domain_id=domain_id)
-        self.node = rclpy.create_node("fuzz_monitor", context=self.context)
         self._lock = threading.Lock()
         self.latest_joint_stamp = -1.0
         self.checked: dict[str, int] = {}
@@ -108,20 +106,7 @@ class Monitor:
         for limb, idx in index.items():
             self._limits[limb] = (desc.lower[idx], desc.upper[idx], desc.velocity_limit[idx], desc.effort_limit[idx])
         self._names = {"all": list(desc.joint_names), **{limb: list(desc.limbs[limb]) for limb in LIMBS}}
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-        self._running = True
-        self._thread = threading.Thread(target=self._spin, daemon=True)
-        self._thread.start()
-
-    def _spin(self):
-        import rclpy
-
-        try:
-            while self._running and rclpy.ok(context=self.context):
-                self.executor.spin_once(timeout_sec=0.1)
-        except rclpy.executors.ExternalShutdownException:
-            pass
+        self.start_spinning(SingleThreadedExecutor(context=self.context))
 
     def _violation(self, topic: str, what: str, msg, kind: str) -> None:
         with self._lock:
@@ -186,23 +171,6 @@ class Monitor:
             stamps = set(self.stamps.get(topic, ()))
         lo, hi = int(start_s * NS), int(end_s * NS)
         return sum(1 for t in stamps if lo <= t < hi) / max(end_s - start_s, 1e-9)
-
-    def wait_for(self, predicate, timeout_s: float, poll_s: float = 0.02) -> bool:
-        deadline = time.monotonic() + timeout_s
-        while time.monotonic() < deadline:
-            if predicate():
-                return True
-            time.sleep(poll_s)
-        return predicate()
-
-    def close(self):
-        import rclpy
-
-        self._running = False
-        self._thread.join(timeout=2.0)
-        self.executor.shutdown()
-        self.node.destroy_node()
-        rclpy.try_shutdown(context=self.context)
 
 
 # ---------------------------------------------------------------------------------------------- message strategies
@@ -530,18 +498,17 @@ def _parameter_value(msg_value):
 
 
 # ---------------------------------------------------------------------------------------------- the fuzzer
-class Fuzzer:
+class Fuzzer(BackgroundNode):
     """The test's publishing node: a publisher per input topic and a parameter client per node."""
 
+    spin_timeout_s = 0.05
+
     def __init__(self, domain_id: int):
-        import rclpy
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.parameter_client import AsyncParameterClient
         from rclpy.qos import QoSProfile
 
-        self.context = rclpy.context.Context()
-        rclpy.init(context=self.context, domain_id=domain_id)
-        self.node = rclpy.create_node("fuzz_probe", context=self.context)
+        super().__init__(domain_id, "fuzz_probe")
         self.strategies = message_strategies()
         self.publishers = {topic: self.node.create_publisher(kind, topic, QoSProfile(depth=10))
                            for topic, (kind, _) in self.strategies.items()}
@@ -550,20 +517,7 @@ class Fuzzer:
         self.defects: dict[str, int] = {}
         self.parameter_sets: dict[str, int] = {}
         self.accepted_invalid: list[str] = []
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-        self._running = True
-        self._thread = threading.Thread(target=self._spin, daemon=True)
-        self._thread.start()
-
-    def _spin(self):
-        import rclpy
-
-        try:
-            while self._running and rclpy.ok(context=self.context):
-                self.executor.spin_once(timeout_sec=0.05)
-        except rclpy.executors.ExternalShutdownException:
-            pass
+        self.start_spinning(SingleThreadedExecutor(context=self.context))
 
     def wait_matched(self, timeout_s: float = 60.0) -> list[str]:
         """Topics with no subscriber yet after `timeout_s` (wait until every node has subscribed)."""
@@ -651,15 +605,6 @@ class Fuzzer:
                 if not same:
                     changed.append(f"{node} {name}: {value!r} -> {now!r}")
         return changed
-
-    def close(self):
-        import rclpy
-
-        self._running = False
-        self._thread.join(timeout=2.0)
-        self.executor.shutdown()
-        self.node.destroy_node()
-        rclpy.try_shutdown(context=self.context)
 
 
 # ---------------------------------------------------------------------------------------------- the flood

@@ -8,7 +8,6 @@ import threading
 import time
 
 import numpy as np
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped, PoseStamped, WrenchStamped
 from nav_msgs.msg import Odometry
@@ -16,6 +15,7 @@ from rclpy.qos import QoSProfile
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
+from coman_bringup.background import BackgroundNode
 from coman_description import LIMBS, load_description
 
 
@@ -27,7 +27,7 @@ def stamp_s(msg) -> float:
     return msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
 
 
-class Recorder:
+class Recorder(BackgroundNode):
     """Subscribes to the graph's state topics and keeps time series as lists (converted on demand).
 
     Series (rows of `array(key)`, first column the robot time in s):
@@ -44,10 +44,8 @@ class Recorder:
     """
 
     def __init__(self, domain_id: int, name: str = "coman_recorder", ik_topics: bool = True):
+        super().__init__(domain_id, name)
         self.desc = load_description()
-        self.context = rclpy.context.Context()
-        rclpy.init(context=self.context, domain_id=domain_id)
-        self.node = rclpy.create_node(name, context=self.context)
         self._lock = threading.Lock()
         self.series: dict[str, list] = {}
         self.latest_joint_stamp = -1.0
@@ -70,21 +68,7 @@ class Recorder:
                                               lambda m, k=task: self._on_error(k, m), qos)
                 self.node.create_subscription(PoseStamped, f"/cartesian/{task}/current_reference",
                                               lambda m, k=task: self._on_reference(k, m), qos)
-        from coman_ros.run import make_executor
-
-        self.executor = make_executor(self.context)
-        self.executor.add_node(self.node)
-        self._running = True
-        self._thread = threading.Thread(target=self._spin, daemon=True)
-        self._thread.start()
-
-    def _spin(self):
-        # spin_once in a loop, not executor.spin(): see coman_ros.run (EventsExecutor.spin() in rclpy 7.1.6)
-        try:
-            while self._running and rclpy.ok(context=self.context):
-                self.executor.spin_once(timeout_sec=0.1)
-        except rclpy.executors.ExternalShutdownException:
-            pass
+        self.start_spinning()
 
     def _append(self, key, row):
         with self._lock:
@@ -157,23 +141,6 @@ class Recorder:
 
     def since(self, counts: dict[str, int]) -> "RecordedSince":
         return RecordedSince(self, counts)
-
-    def wait_for(self, predicate, timeout_s: float, poll_s: float = 0.02) -> bool:
-        import time
-
-        deadline = time.monotonic() + timeout_s
-        while time.monotonic() < deadline:
-            if predicate():
-                return True
-            time.sleep(poll_s)
-        return predicate()
-
-    def close(self):
-        self._running = False
-        self._thread.join(timeout=2.0)
-        self.executor.shutdown()
-        self.node.destroy_node()
-        rclpy.try_shutdown(context=self.context)
 
 
 class RecordedSince:
