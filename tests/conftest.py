@@ -72,3 +72,16 @@ def ros_node(graph):
     yield node
     node.destroy_node()
     rclpy.shutdown(context=context)
+
+
+@pytest.fixture
+def fault_run(graph, tmp_path):
+    """A `coman fault-test` run (FaultRun with its Recorder) on the test's graph."""
+    from coman_bringup.fault_test import FaultRun
+    from coman_bringup.recorder import Recorder
+
+    rec = Recorder(graph.domain_id)
+    run = FaultRun(graph, rec, tmp_path, {"flag": False})
+    yield run
+    graph.stop_all()
+    rec.close()

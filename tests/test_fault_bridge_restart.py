@@ -4,8 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from coman_bringup.fault_test import FaultRun, run_bridge_restart, start_graph
-from coman_bringup.recorder import Recorder
+from coman_bringup.fault_test import run_bridge_restart, start_graph
 from coman_ros.robot_clock import RobotClock
 
 
@@ -24,15 +23,6 @@ def test_robot_clock_reports_a_silence_once_and_a_restart_only_after_a_silence()
     # a silence with the clock going on (a cut link) is no restart
     restarted, gap = clock.observe(0.5, wall_s=110.0)
     assert not restarted and gap == pytest.approx(7.0)
-
-
-@pytest.fixture
-def fault_run(graph, tmp_path):
-    rec = Recorder(graph.domain_id)
-    run = FaultRun(graph, rec, tmp_path, {"flag": False})
-    yield run
-    graph.stop_all()
-    rec.close()
 
 
 def test_bridge_restart_impedance_nodes_and_ik_wait_and_start_again_from_the_measured_posture(graph, fault_run):

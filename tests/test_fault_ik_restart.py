@@ -3,20 +3,9 @@ scenario at a small size; the full-size figures come from `coman fault-test`, do
 from __future__ import annotations
 
 import numpy as np
-import pytest
 
-from coman_bringup.fault_test import FaultRun, IkCycle, run_ik_restarts, start_graph
-from coman_bringup.recorder import Recorder
+from coman_bringup.fault_test import IkCycle, run_ik_restarts, start_graph
 from coman_bringup.report import stand_summary
-
-
-@pytest.fixture
-def fault_run(graph, tmp_path):
-    rec = Recorder(graph.domain_id)
-    run = FaultRun(graph, rec, tmp_path, {"flag": False})
-    yield run
-    graph.stop_all()
-    rec.close()
 
 
 def test_ik_kill_and_restart_cycles_keep_the_robot_standing_and_resume_without_a_jump(graph, fault_run):
