@@ -309,6 +309,7 @@ class HierarchicalSolver:
         self._verified = False
         if self.daqp_hierarchy is not None:
             statuses = self._solve_daqp_hierarchy(x, status)
+        one_call = statuses is not None  # (no per-level optimum of its own: residual = final residual)
         if statuses is None:
             statuses = self._solve_cascade(state, x, status)
         t2 = time.perf_counter()
@@ -333,7 +334,7 @@ class HierarchicalSolver:
                 np.dot(lv.Abar, x, out=lv.res)
                 lv.res -= lv.bbar
                 st.final_residual = _norm(lv.res)
-                if st.status in ("determined", "skipped", "not_solved") or self.daqp_hierarchy is not None:
+                if one_call or st.status in ("determined", "skipped", "not_solved"):
                     st.residual = st.final_residual
         status.levels = statuses
         status.t_total = time.perf_counter() - t0
