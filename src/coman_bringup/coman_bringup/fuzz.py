@@ -28,6 +28,7 @@ import argparse
 import json
 import math
 import re
+import struct
 import subprocess
 import sys
 import threading
@@ -56,6 +57,16 @@ def _stamp_ns(msg) -> int:
     return msg.header.stamp.sec * NS + msg.header.stamp.nanosec
 
 
+# A std_msgs/Header in CDR, as a raw message starts: 4 bytes of encapsulation, stamp.sec, stamp.nanosec, then
+# frame_id as a uint32 length (with its terminating NUL) and its bytes.
+_FUZZ_FRAME = struct.pack("<I", len(FUZZ_MARK) + 1) + FUZZ_MARK.encode() + b"\0"
+
+
+def _is_fuzz_mark(raw: bytes) -> bool:
+    """Whether a raw serialised message with a Header first carries the fuzzer's frame_id."""
+    return raw[12:12 + len(_FUZZ_FRAME)] == _FUZZ_FRAME
+
+
 def _set_stamp(header, t_s: float) -> None:
     ns = min(max(int(t_s * NS), 0), (2**31 - 1) * NS)
     header.stamp.sec, header.stamp.nanosec = divmod(ns, NS)
@@ -77,12 +88,13 @@ class Monitor(BackgroundNode):
     """
 
     def __init__(self, domain_id: int):
-        from diagnostic_msgs.msg import DiagnosticArray
-        from rclpy.executors import SingleThreadedExecutor
         from rclpy.qos import QoSProfile
+        from rclpy.serialization import deserialize_message
         from sensor_msgs.msg import JointState
 
         super().__init__(domain_id, "fuzz_monitor")
+        self._joint_state_type = JointState
+        self._deserialize = deserialize_message
         desc = _desc()
         self.desc = desc
         self._lock = threading.Lock()
@@ -93,20 +105,20 @@ class Monitor(BackgroundNode):
         self.size_errors = 0
         self.examples: list[Violation] = []
         self.stamps: dict[str, list[int]] = {}  # topic -> stamps (ns) of the nodes' messages, in arrival order
-        self.ik_ticks: list[tuple[float, int]] = []  # (stamp, cumulative ticks) of the IK's /diagnostics
         qos = QoSProfile(depth=100)
         self.node.create_subscription(JointState, "/joint_states", self._on_joint_states, qos)
-        self.node.create_subscription(JointState, "/cartesian/solution", self._on_solution, qos)
+        # raw: the flood's own messages on this topic (10 kHz) are told from the IK's by their frame_id before
+        # anything is deserialised, or the monitor could not keep up and would drop the IK's among them
+        self.node.create_subscription(JointState, "/cartesian/solution", self._on_solution_raw, qos, raw=True)
         for limb in LIMBS:
             self.node.create_subscription(JointState, f"/impedance/{limb}/command",
                                           lambda m, limb=limb: self._on_command(limb, m), qos)
-        self.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, qos)
         index = {limb: desc.limb_index(limb) for limb in LIMBS}
         self._limits = {"all": (desc.lower, desc.upper, desc.velocity_limit, desc.effort_limit)}
         for limb, idx in index.items():
             self._limits[limb] = (desc.lower[idx], desc.upper[idx], desc.velocity_limit[idx], desc.effort_limit[idx])
         self._names = {"all": list(desc.joint_names), **{limb: list(desc.limbs[limb]) for limb in LIMBS}}
-        self.start_spinning(SingleThreadedExecutor(context=self.context))
+        self.start_spinning()
 
     def _violation(self, topic: str, what: str, msg, kind: str) -> None:
         with self._lock:
@@ -149,21 +161,14 @@ class Monitor(BackgroundNode):
         self.latest_joint_stamp = _stamp_ns(msg) / NS
         self._check("/joint_states", msg, "all", ("effort",))  # the torque the bridge applied, after clamping
 
-    def _on_solution(self, msg):
-        if msg.header.frame_id != FUZZ_MARK:
-            self._check("/cartesian/solution", msg, "all", ("position", "velocity"))
+    def _on_solution_raw(self, raw: bytes):
+        if not _is_fuzz_mark(raw):
+            self._check("/cartesian/solution", self._deserialize(raw, self._joint_state_type), "all",
+                        ("position", "velocity"))
 
     def _on_command(self, limb: str, msg):
         if msg.header.frame_id != FUZZ_MARK:
             self._check(f"/impedance/{limb}/command", msg, limb, ("position", "velocity", "effort"))
-
-    def _on_diagnostics(self, msg):
-        for status in msg.status:
-            if status.name == "wbc: cycle":
-                ticks = {kv.key: kv.value for kv in status.values}.get("ticks")
-                if ticks is not None:
-                    with self._lock:
-                        self.ik_ticks.append((_stamp_ns(msg) / NS, int(ticks)))
 
     def per_robot_second(self, topic: str, start_s: float, end_s: float) -> float:
         """Distinct stamps of `topic` in [start_s, end_s) of robot time, per robot second."""

@@ -28,6 +28,7 @@ from coman_ros.joint_state import JointStateReader, make_joint_state
 from coman_ros.params import check_choice, declare
 from coman_ros.robot_clock import RobotClock
 from coman_ros.run import run_node
+from coman_ros.sampled import InputSampler
 from coman_ros.throttle import ThrottledLogger
 
 QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
@@ -103,12 +104,14 @@ class ImpedanceNode(Node):
         self.create_timer(0.25, self._check_silence)
         self._publisher = self.create_publisher(JointState, f"/impedance/{limb}/command", QOS)
         self.create_subscription(JointState, "/joint_states", self._on_joint_state, QOS)
-        self.create_subscription(JointState, "/cartesian/solution", self._on_solution, QOS)
-        self.create_subscription(Imu, "/imu/data", self._on_imu, QOS)
-        if self.controller.uses_contacts:  # only the legs' gravity torques depend on which feet carry the robot
-            for foot, name in enumerate(FEET):
-                self.create_subscription(WrenchStamped, f"/ft/{FOOT_FT_SENSORS[name]}",
-                                         lambda msg, foot=foot: self._on_foot_wrench(foot, msg), QOS)
+        # Everything else is sampled by the control tick (each /joint_states): no callback per message, so a
+        # flood of any of them costs one take per tick (coman_ros.sampled).
+        self._sampler = InputSampler(self)
+        self._solution_input = self._sampler.subscribe(JointState, "/cartesian/solution", QOS)
+        self._imu_input = self._sampler.subscribe(Imu, "/imu/data", QOS)
+        # only the legs' gravity torques depend on which feet carry the robot
+        self._foot_inputs = [self._sampler.subscribe(WrenchStamped, f"/ft/{FOOT_FT_SENSORS[name]}", QOS)
+                             for name in FEET] if self.controller.uses_contacts else []
         self.get_logger().info(
             f"{limb}: joint impedance on {', '.join(joints)}; gravity compensation "
             f"{'on' if gravity_compensation else 'off'}; publishing /impedance/{limb}/command")
@@ -189,7 +192,24 @@ class ImpedanceNode(Node):
             controller.stance.set_threshold(self.get_parameter("contact_force_threshold").value,
                                             self.get_parameter("contact_force_hysteresis").value)
 
+    def close(self) -> None:
+        self._sampler.destroy()
+
+    def _take_inputs(self) -> None:
+        """The newest of each sampled input since the last tick, in the order the controller needs them."""
+        solution = self._solution_input.take()
+        if solution is not None:
+            self._on_solution(solution)
+        imu = self._imu_input.take()
+        if imu is not None:
+            self._on_imu(imu)
+        for foot, sampled in enumerate(self._foot_inputs):
+            wrench = sampled.take()
+            if wrench is not None:
+                self._on_foot_wrench(foot, wrench)
+
     def _on_joint_state(self, msg: JointState) -> None:
+        self._take_inputs()
         reason = self._joint_states.read(msg)
         if reason:
             self._warn.warn("joint_states", f"/joint_states rejected: {reason}; no command for this one")

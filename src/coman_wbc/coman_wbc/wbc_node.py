@@ -34,6 +34,7 @@ from coman_ros.joint_state import JointStateReader, make_joint_state
 from coman_ros.params import check_choice, declare
 from coman_ros.robot_clock import RobotClock
 from coman_ros.run import run_node
+from coman_ros.sampled import InputSampler
 from coman_ros.throttle import ThrottledLogger
 from coman_wbc.base_estimation import BaseEstimator
 from coman_wbc.ik import WholeBodyIK
@@ -59,6 +60,9 @@ CLOCK_SLACK_S = 0.5
 # Position targets farther than this from the pelvis of q_d are out of reach of any COMAN task (the robot is
 # 0.95 m tall): a reference there is an error and would only pull the CoM along.
 WORKSPACE_RADIUS_M = 1.0
+# References read per tick and topic at most (the depth of their DDS queue): a burst between two ticks is checked
+# message by message, a flood costs at most this many per tick.
+REFERENCE_QUEUE = 8
 
 
 def _stamp_s(stamp) -> float:
@@ -87,16 +91,19 @@ class WbcNode(Node):
         qos = QoSProfile(depth=1)
         self.joint_reader = JointStateReader(self.desc.joint_names)
         self.imu_quat: np.ndarray | None = None
+        # /joint_states drives the IK (its clock and its ticks); every other input is sampled when it is needed
+        # (coman_ros.sampled): no callback per message, so a flood costs a bounded number of takes per tick. The
+        # references are read in order, each checked (and a bad one logged), the newest good one winning; at most
+        # REFERENCE_QUEUE per tick: a flood's older messages are dropped inside DDS.
         self.create_subscription(JointState, "/joint_states", self._on_joint_states, qos)
-        self.create_subscription(Imu, "/imu/data", self._on_imu, qos)
+        self._sampler = InputSampler(self)
+        self._imu_input = self._sampler.subscribe(Imu, "/imu/data", qos)
         self._subscribe_seeds()
-        for task in CARTESIAN_TOPICS + ("com",):
-            # depth 1: a reference replaces the one before, so only the latest matters; under a flood the
-            # older ones are dropped inside DDS instead of being deserialised and refused in Python
-            self.create_subscription(PoseStamped, f"/cartesian/{task}/reference",
-                                     lambda m, t=task: self._on_reference(t, m), qos)
-            self.create_subscription(TwistStamped, f"/cartesian/{task}/velocity_reference",
-                                     lambda m, t=task: self._on_velocity_reference(t, m), qos)
+        queue = QoSProfile(depth=REFERENCE_QUEUE)
+        self._reference_inputs = [
+            (task, self._sampler.subscribe(PoseStamped, f"/cartesian/{task}/reference", queue),
+             self._sampler.subscribe(TwistStamped, f"/cartesian/{task}/velocity_reference", queue))
+            for task in CARTESIAN_TOPICS + ("com",)]
 
         self.solution_pub = self.create_publisher(JointState, "/cartesian/solution", qos)
         self.solution = make_joint_state(self.desc.joint_names)
@@ -238,8 +245,6 @@ class WbcNode(Node):
         self.imu_quat = q
 
     def _on_limb_command(self, msg: JointState):
-        if self.started:
-            return
         err = self.seed_reader.read(msg)
         if err:
             self.log.warn("seed", f"limb command rejected for seeding: {err}")
@@ -247,11 +252,25 @@ class WbcNode(Node):
     def _subscribe_seeds(self) -> None:
         """The limbs' commands, until seeded: what they hold is where q_d starts."""
         self.seed_reader = JointStateReader(self.desc.joint_names, require_all=False, fields=("position",))
-        qos = QoSProfile(depth=1)
-        self._seed_subs = [
-            self.create_subscription(JointState, f"/impedance/{limb}/command", self._on_limb_command, qos)
-            for limb in LIMBS
-        ]
+        self._seed_inputs = [self._sampler.subscribe(JointState, f"/impedance/{limb}/command", QoSProfile(depth=1))
+                             for limb in LIMBS]
+
+    def _take_seed_inputs(self) -> None:
+        imu = self._imu_input.take()
+        if imu is not None:
+            self._on_imu(imu)
+        for sampled in self._seed_inputs:
+            command = sampled.take()
+            if command is not None:
+                self._on_limb_command(command)
+
+    def _take_references(self) -> None:
+        """The references and velocity references of each task since the last tick, in order."""
+        for task, pose_input, velocity_input in self._reference_inputs:
+            for pose in pose_input.queued():
+                self._on_reference(task, pose)
+            for velocity in velocity_input.queued():
+                self._on_velocity_reference(task, velocity)
 
     def _observe_clock(self, now: float) -> None:
         """The robot's clock going back after a silence is a new robot session (the bridge restarted): seed again
@@ -290,9 +309,12 @@ class WbcNode(Node):
         self.sim_time, self.clock_wall = stamp, wall
         self._observe_clock(self.sim_time)
         if not self.started:
+            self._take_seed_inputs()
+            self._take_references()  # refused with a log until seeded, as they arrive
             self._try_start()
             return
         if self.sim_time + 1e-9 >= self.next_tick:
+            self._take_references()
             # Tick on the robot's clock; if we fell behind (a loaded CPU), skip ahead rather than burst, and
             # integrate over the robot time that really elapsed so references move at their commanded speed.
             elapsed = self.sim_time - self.last_tick_time
@@ -326,9 +348,9 @@ class WbcNode(Node):
         if self.imu_quat is None:
             self.get_logger().warning("no IMU data: assuming the pelvis is level")
         self._seed(joints, self.imu_quat)
-        for sub in self._seed_subs:
-            self.destroy_subscription(sub)
-        self._seed_subs = []
+        for sampled in self._seed_inputs:
+            self._sampler.unsubscribe(sampled)
+        self._seed_inputs = []
         self.started = True
         self.next_tick = self.sim_time + self.dt
         self.last_tick_time = self.sim_time
@@ -580,6 +602,7 @@ class WbcNode(Node):
 
     def close(self):
         self.get_logger().info(f"wbc: {self.ticks} ticks, {self.failures} failed cycles")
+        self._sampler.destroy()
 
 
 def main(args=None) -> int:

@@ -1,0 +1,65 @@
+"""Inputs a control loop samples when it runs, instead of the executor calling back on every message.
+
+Why: a node's executor takes and deserialises every message of every subscription as soon as it arrives, so a
+topic flooded at 10 kHz costs the node 10 000 Python callbacks a second (each a take, a deserialisation and a
+rejection), whatever the depth of its queue, and its control loop starves. An input that only matters at the
+control tick (the IK's references, a limb's /cartesian/solution, the IMU, the foot F/T) is subscribed here
+instead: its queue lives in DDS (depth 1: a newer message replaces the older one there, in C++), nothing runs in
+Python when a message arrives, and the loop takes the newest one at its own rate. A flood then costs the node
+one take per tick.
+
+The subscriptions belong to a second node of the same process (`<node>_sampled`, same namespace, no parameter
+services, no rosout) that no executor spins: an executor waits on every subscription of the nodes it spins, so
+a subscription of the main node could not stay out of it. rclpy has no public "take" on a subscription; the one
+used here is the one rclpy's own executors call (`Subscription.handle.take_message`).
+"""
+from __future__ import annotations
+
+from rclpy.node import Node
+from rclpy.qos import QoSProfile
+
+
+class SampledInput:
+    """One topic read by the loop: `take()` the newest message since the last read (or None), `queued()` each of
+    them in order (at most the QoS depth: what a burst between two reads can leave)."""
+
+    def __init__(self, subscription):
+        self._subscription = subscription
+        self._handle = subscription.handle
+        self._type = subscription.msg_type
+        self.topic = subscription.topic_name
+
+    def take(self):
+        newest = None
+        for newest in self.queued():  # depth 1 keeps one message at most; a deeper queue is drained to its newest
+            pass
+        return newest
+
+    def queued(self):
+        while True:
+            with self._handle:
+                taken = self._handle.take_message(self._type, False)
+            if taken is None:
+                return
+            yield taken[0]
+
+
+class InputSampler:
+    """The sampled inputs of one node (see the module's docstring)."""
+
+    def __init__(self, owner: Node):
+        self._node = Node(f"{owner.get_name()}_sampled", namespace=owner.get_namespace(), context=owner.context,
+                          start_parameter_services=False, enable_rosout=False)
+
+    def subscribe(self, msg_type, topic: str, qos: QoSProfile | int = 1) -> SampledInput:
+        return SampledInput(self._node.create_subscription(msg_type, topic, _never_called, qos))
+
+    def unsubscribe(self, sampled: SampledInput) -> None:
+        self._node.destroy_subscription(sampled._subscription)
+
+    def destroy(self) -> None:
+        self._node.destroy_node()
+
+
+def _never_called(_msg) -> None:  # pragma: no cover - no executor spins the sampler's node
+    raise AssertionError("a sampled input was dispatched by an executor")
