@@ -14,10 +14,13 @@ support (swing_foot off, both soles in contact, its r_wrist a full pose task: go
 pink and mink on L1 (bench/ik/peers.py says how), each with daqp and proxqp through qpsolvers. Kinematic loop:
 q_d integrated open loop from the homing pose, 1000 steps per goal for everyone (no early stop), success =
 r_wrist position error <= 1 mm within the 1000 steps (OpenSoT's metric).
-"At best": an independent constrained minimum of the r_wrist error (bench/ik/best.py: SLSQP, several starts,
-feet fixed, joint limits, and the levels above r_wrist held: L3 com, L4 com and l_wrist, L1/L2/paper/pink/mink
-feet only); a goal is "at best" if the final error is <= 1 mm where that minimum is < 1 mm, else within 0.5 mm of
-the minimum.
+"At best": the r_wrist error at an independent constrained minimum of the objective of r_wrist's own level
+(bench/ik/best.py: SLSQP, several starts, feet fixed, joint limits, the levels above r_wrist held: L3 com, L4
+com and l_wrist; where r_wrist shares its level with weighted tasks - L1, L2, L3, the paper's, pink's and
+mink's L1 - that objective is the level's weighted sum, whose compromise no solver of the stack can beat; L4's
+r_wrist is alone: its own error); a goal is "at best" if the final error is <= 1 mm where that minimum's error is
+< 1 mm, else within 0.5 mm of it, and the IK held its constraints. The lines "reachable with ..." are r_wrist
+alone with feet, CoM, left wrist held: what a stack without soft partners could reach.
 Timing: perf_counter around one step: "tick" = model update + assembly + all QPs + integration (ours: one
 WholeBodyIK.tick; pink/mink: build_ik + solve_problem + integrate_inplace, which runs their next forward
 kinematics), "QP" = the QP solves alone (ours: status.t_qp, all levels; pink/mink: qpsolvers.solve_problem).
@@ -42,13 +45,14 @@ import numpy as np  # noqa: E402
 
 from coman_wbc import RobotModel  # noqa: E402
 
-from ik.best import CONSTRAINT_SETS, constrained_minima  # noqa: E402
+from ik.best import CONSTRAINT_SETS, STACK_REFERENCES, constrained_minima  # noqa: E402
 from ik.ours import STACKS, OursRunner  # noqa: E402
 from ik.peers import MinkRunner, PinkRunner, version  # noqa: E402
 from ik.protocol import AT_BEST_MARGIN, DT, N_GOALS, STEPS, SUCCESS, Evaluator, make_goals  # noqa: E402
 
 MOVING = 100   # the first steps of every goal (the arm moving): their median is printed too
 HELD = 1e-3, 1e-2   # m, rad: a constraint or held level counts as held at the end within these
+AT_REST = 1e-4      # rad: a goal ends at rest if no joint moved more than this in its last step (no chatter)
 VARIANTS = {  # extra rows: the cascade of QPs (one per level) instead of DAQP's one-call hierarchy (the
     # default), and the strict hierarchies with a larger regularisation (mu 1e-2: every L4 goal at best)
     "L2/cascade": dict(name="L2", hierarchy="cascade", tag="cascade"),
@@ -58,7 +62,6 @@ VARIANTS = {  # extra rows: the cascade of QPs (one per level) instead of DAQP's
     "L3/mu": dict(name="L3", mu=1e-2, tag="mu 1e-2"),
     "L4/mu": dict(name="L4", mu=1e-2, tag="mu 1e-2"),
 }
-REF_SET = {"L1": "feet", "L2": "feet", "L3": "com", "L4": "com+l_wrist", "paper": "feet"}
 OPENSOT_QP_L4 = 245.0  # us, OpenSoT (C++) QPs alone on L4, as published
 
 
@@ -96,7 +99,7 @@ def make_runners(rm, names, log):
 def run_all(runners, q0, goals, steps, ev, log):
     n = len(goals)
     rec = {id(r): {"tick": np.zeros((n, steps)), "qp": np.zeros((n, steps)), "err": np.zeros(n),
-                   "hit": np.full(n, -1), "q": [], "drift": []} for r in runners}
+                   "hit": np.full(n, -1), "q": [], "drift": [], "last_step": np.zeros(n)} for r in runners}
     gc.collect()
     gc.freeze()
     gc.disable()
@@ -112,7 +115,10 @@ def run_all(runners, q0, goals, steps, ev, log):
                     tick[k], qp[k] = r.step()
                     if hit < 0 and ev.r_wrist_error(r.q(), goal) <= SUCCESS:
                         hit = k + 1
+                    if k == steps - 2:
+                        q_before = np.array(r.q())
                 q = np.array(r.q())
+                d["last_step"][i] = np.abs(q[7:] - q_before[7:]).max()
                 d["err"][i] = ev.r_wrist_error(q, goal)
                 d["hit"][i] = hit
                 d["q"].append(q)
@@ -181,6 +187,11 @@ def main():
         what = "feet + joint limits" + "".join(f" + {h} held" for h in held)
         extra = (": " + ", ".join(f"#{i} {e[i] * 1e3:.1f} mm" for i in bad)) if len(bad) else ""
         log(f"  reachable with {what}: {len(e) - len(bad)}/{len(e)}{extra}")
+    for name in STACK_REFERENCES:
+        e = best[f"stack:{name}"]["error"]
+        bad = np.flatnonzero(~(e < SUCCESS))
+        extra = (": " + ", ".join(f"#{i} {e[i] * 1e3:.2f} mm" for i in bad)) if len(bad) else ""
+        log(f"  {name}: r_wrist within 1 mm at its level's constrained optimum on {len(e) - len(bad)}/{len(e)}{extra}")
 
     # ------------------------------------------------------------------ the table
     ours_l1 = next((r for r in runners if r.label == "ours" and r.name == "L1" and not r.tag), None)
@@ -192,19 +203,20 @@ def main():
           f"{n * args.steps} steps, and the median over the first {MOVING} steps of every goal (moving)")
     head = (f"{'stack':6s} {'IK':27s} {'lv':>2s} {'success':>8s} {'at best':>8s} {'err med':>8s} {'err max':>8s} "
             f"{'steps':>5s} {'QP med/p99':>13s} {'tick med/p99':>13s} {'moving':>7s} {'tick/ours L1':>12s} "
-            f"{'QP/ours L1':>10s} {'fail':>4s} {'retry':>5s} {'held':>5s} {'feet':>6s}")
+            f"{'QP/ours L1':>10s} {'fail':>4s} {'retry':>5s} {'held':>5s} {'rest':>5s} {'feet':>6s}")
     print(head)
     print("-" * len(head))
     notes = []
     md = ["| stack | IK | levels | success | at best | err median | err max | steps to 1 mm | QP median / p99 | "
           "tick median / p99 | tick moving | tick / ours L1 | QP / ours L1 | failed steps | retried steps | held | "
-          "feet drift max |", "|" + "---|" * 17]
+          "at rest | feet drift max |", "|" + "---|" * 18]
     for r in runners:
         d = rec[id(r)]
-        ref = best[REF_SET.get(r.name, "feet") if r.label == "ours" else "feet"]["error"]
+        ref = best[f"stack:{r.name}"]["error"]  # pink and mink run L1
         err = d["err"]
         raw = int(np.sum(d["hit"] > 0))
         held = np.array([held_ok(r, x) for x in d["drift"]])
+        rest = int(np.sum(d["last_step"] < AT_REST))
         at_best = np.where(ref < SUCCESS, err <= SUCCESS, err <= ref + AT_BEST_MARGIN) & held
         beat = np.flatnonzero(err < ref - 1e-4)
         for what, idx in (("the SLSQP minimum missed a better local optimum", beat[held[beat]]),
@@ -224,13 +236,13 @@ def main():
               f"{np.median(err) * 1e3:8.3f} {err.max() * 1e3:8.3f} "
               f"{(int(np.median(hits)) if len(hits) else -1):5d} {us(qp):6.0f}/{us(qp, 99):6.0f} "
               f"{us(tick):6.0f}/{us(tick, 99):6.0f} {us(tick[:, :MOVING]):7.0f} {ratio} {qratio} "
-              f"{r.failures:4d} {r.retries:5d} {int(held.sum()):5d} {feet * 1e3:6.3f}")
+              f"{r.failures:4d} {r.retries:5d} {int(held.sum()):5d} {rest:5d} {feet * 1e3:6.3f}")
         md.append(f"| {r.name} | {ik} | {r.levels} | {raw}/{n} | {int(at_best.sum())}/{n} | "
                   f"{np.median(err) * 1e3:.3f} | {err.max() * 1e3:.3f} | "
                   f"{(int(np.median(hits)) if len(hits) else '-')} | {us(qp):.0f} / "
                   f"{us(qp, 99):.0f} | {us(tick):.0f} / {us(tick, 99):.0f} | {us(tick[:, :MOVING]):.0f} | "
                   f"{ratio.strip()} | {qratio.strip()} | {r.failures} | {r.retries if r.label == 'ours' else '-'} | "
-                  f"{int(held.sum())} | {feet * 1e3:.3f} |")
+                  f"{int(held.sum())} | {rest} | {feet * 1e3:.3f} |")
         if r.label == "ours" and r.name in ("L3", "L4") and not r.tag:
             com = max(x["com"] for x in d["drift"])
             lw = max(x["l_wrist_pos"] for x in d["drift"])
@@ -240,8 +252,8 @@ def main():
           "median steps to 1 mm;\nmoving: tick median over the first steps; fail: steps with a failed "
           "solve (ours: status not ok; pink/mink: no solution, dq = 0); retry: ours, steps where a level was re-solved "
           "(cold / fallback) after its warm solve failed;\nheld: goals whose feet (and for L3/L4 the levels above "
-          "r_wrist) ended within 1 mm / 0.01 rad of the start (required for 'at best'); feet: max foot drift at the "
-          "end (mm).\n"
+          "r_wrist) ended within 1 mm / 0.01 rad of the start (required for 'at best'); rest: goals whose last step "
+          "moved no joint more than 0.1 mrad (no chatter); feet: max foot drift at the end (mm).\n"
           f"Reference: OpenSoT (C++) needs {OPENSOT_QP_L4:.0f} us for the QPs alone on L4 (published); on a 29-DOF "
           "humanoid elsewhere: pink 785 us (proxqp) / 197 us (daqp), mink 230 us (daqp), PlaCo (C++) 30 us per "
           "step.")
