@@ -31,5 +31,8 @@ solver:
   hierarchy: daqp             # daqp: the whole stack in one DAQP hierarchical call when every level has the same
                               # bounds (alpha_1 = 1); else, and for one level, the cascade of QPs (docs/wbc.md)
   regularization: 1.0e-6      # mu in (rad/s)^-2: + mu ||qdot||^2 in every level
+  chatter_damping: 1.0e-4     # + this on mu when two solutions in a row turn back (a target out of reach), doubled
+  chatter_damping_max: 1.0    # at each further reversal up to this, decaying with chatter_damping_decay_s
+  chatter_damping_decay_s: 1.0  # otherwise (s); 0 chatter_damping: off (docs/wbc.md)
   hierarchy_tolerance: 1.0e-5 # |A_j qdot - A_j qdot_j*| <= tol for the levels above (m/s, rad/s)
   on_failure: zero            # a cycle that cannot be solved returns qdot = 0

@@ -214,7 +214,8 @@ class DaqpHierarchy:
     default normalises each row first, which would re-weight a level's tasks by the norms of their Jacobian
     rows), so a level minimises sum_k w_k ||A_k x - b_k||^2 as in the cascade; and H = (mu / rho) I with
     rho = DAQP's soft weight, which is the cascade's regularisation mu ||x||^2 per unit task cost (it also picks
-    the minimum-norm x among the optima of the last level). The model is set up once per structure and updated
+    the minimum-norm x among the optima of the last level); mu is the tick's (the chatter damping included),
+    H goes to the update when it changed. The model is set up once per structure and updated
     every tick, from a cold working set. Exit flags 1, 2 (soft optimal: a level is not met
     exactly, the normal case) and 3 (no degrees of freedom left for the lower levels) are solutions."""
 
@@ -229,6 +230,8 @@ class DaqpHierarchy:
         self.sense[n:n + n_eq] = 5  # the contacts are equalities
         self.break_points = np.asarray(break_points, dtype=np.int32)
         self.H = np.eye(n) * (settings.regularization / self.RHO)
+        self._H_diag = np.einsum("ii->i", self.H)
+        self._mu = settings.regularization  # the mu that H holds
         self.f = np.zeros(n)
         self.rho = np.full(self.m, self.RHO)
         self._opts = {"iter_limit": settings.max_iter, "primal_tol": settings.primal_tolerance}
@@ -237,7 +240,12 @@ class DaqpHierarchy:
     def reset(self) -> None:
         self.model = None
 
-    def solve(self, A, lo, hi) -> QPResult:
+    def solve(self, A, lo, hi, mu: float) -> QPResult:
+        """`mu`: this tick's regularisation (the solver's chatter damping included)."""
+        H = None
+        if mu != self._mu:
+            self._H_diag[:] = mu / self.RHO
+            self._mu, H = mu, self.H
         if self.model is None:
             self.model = self._daqp.Model()
             flag, _ = self.model.setup(self.H, self.f, A, hi, lo, self.sense, break_points=self.break_points)
@@ -248,7 +256,7 @@ class DaqpHierarchy:
             self.model.soft_weights(rho_l=self.rho, rho_u=self.rho)
         else:  # the sense resets the working set: DAQP's warm start measured no faster on a hierarchy, and
             # a cold start gives every tick the answer of a fresh solve
-            self.model.update(A=A, bupper=hi, blower=lo, sense=self.sense)
+            self.model.update(H=H, A=A, bupper=hi, blower=lo, sense=self.sense)
         x, _, flag, info = self.model.solve()
         ok = flag in self.OK and np.isfinite(x).all()
         if not ok:

@@ -14,7 +14,19 @@ sqrt(w) b: m/s or rad/s for a unit weight), so stacked rank-deficient or conflic
 infeasible: qdot_j* itself satisfies every constraint of level i (its bounds are looser, alpha_i >= alpha_j),
 hence lies strictly inside the band. Rows with zero weight are zero in Abar and constrain nothing.
 mu (`regularization`) is absolute, in (rad/s)^-2 per unit task cost: the same for every back-end, since it is in
-H and the back-ends add nothing (DAQP's proximal term off). Bounds and contacts contain qdot = 0 by
+H and the back-ends add nothing (DAQP's proximal term off).
+Chatter damping (Levenberg-Marquardt's rule, raise the damping after a step that the next one undoes): when two
+consecutive solutions turn back (cos(qdot_k, qdot_k-1) < -0.5, both non-negligible), every level's mu gets
+`chatter_damping` more, doubled at each further reversal up to `chatter_damping_max`; it decays with the time
+constant `chatter_damping_decay_s` while the solutions do not turn back. At the IK's rate a smooth motion never
+turns back within one tick; a target out of reach does: measured on the paper's stack (dt 4 ms, r_wrist targets
+2-4 mm beyond reach) and on OpenSoT's L2-L4, q_d flipped by the full velocity limit every tick, forever (a
+period-2 cycle through the singular posture at the edge of the workspace, in the level holding the target and,
+through its near-singular directions that its band does not hold, in the levels below). With it q_d comes to
+rest (< 0.1 mrad per tick) at the target's best reach; reachable targets and tracking are untouched (nothing
+turns back). The tick's extra damping is `status.damping`; it ends once decayed to 1 % of `chatter_damping`.
+While it is on, the cascade solves every cycle: DAQP's one-call hierarchy damps far less for the same mu on H
+(measured on an out-of-reach L4: mu = 0.1 on H left q_d flipping by 16 mrad per tick, the cascade 0.8 mrad). Bounds and contacts contain qdot = 0 by
 construction (see constraints), so every level is feasible in exact arithmetic. Solvers still fail on heavily
 degenerate levels (a saturated level above leaves a vertex with ~nv active bounds plus the band rows:
 measured with DAQP, "infeasible" or exit flag 4 with a violated solution, and proxsuite, "primal infeasible").
@@ -47,12 +59,18 @@ from .stack import Stack
 from .tasks.base import Task
 
 _task_gram = Task.gram
+# (rad/s)^2: solutions slower than 1e-4 rad/s (convergence noise) never count as turning back
+CHATTER_MIN_SPEED2 = 1e-8
+CHATTER_OFF = 1e-2  # the chatter damping ends when it has decayed to this fraction of chatter_damping
 
 
 @dataclass
 class SolverSettings:
     backend: str = "daqp"               # "daqp" | "proxsuite" | "qpsolvers:<solver>"
     regularization: float = 1e-6        # mu, (rad/s)^-2 (per unit of weighted task cost)
+    chatter_damping: float = 1e-4       # mu added when the solution turns back (module doc); 0: off
+    chatter_damping_max: float = 1.0    # at most this much (doubled at each further reversal)
+    chatter_damping_decay_s: float = 1.0  # time constant of its decay while the solution does not turn back
     hierarchy_tolerance: float = 1e-5   # half-width of the optimality band, task units (m/s, rad/s)
     max_iter: int = 1000
     primal_tolerance: float = 1e-9      # daqp primal feasibility tolerance
@@ -65,6 +83,12 @@ class SolverSettings:
     fallback: str | None = "daqp"       # back-end of the last retry of a failed level (None: no fallback)
     on_failure: str = "keep"            # "keep": a failed lower level keeps the solution of the levels above
                                         # and the cascade goes on | "zero": the cycle returns qdot = 0
+
+    def __post_init__(self):
+        if not (self.regularization >= 0.0 and 0.0 <= self.chatter_damping <= self.chatter_damping_max
+                and self.chatter_damping_decay_s > 0.0):
+            raise ValueError("solver settings: need regularization >= 0, 0 <= chatter_damping <= "
+                             "chatter_damping_max and chatter_damping_decay_s > 0")
 
 
 @dataclass
@@ -92,6 +116,7 @@ class CycleStatus:
     t_assembly_qp: float = 0.0  # (the cascade's part of t_assembly, measured inside the level loop)
     t_total: float = 0.0
     zeroed: bool = False
+    damping: float = 0.0        # the chatter damping added to mu this tick
 
 
 class _Frames:
@@ -191,6 +216,8 @@ class HierarchicalSolver:
         self._lb0 = np.zeros(self.nv)
         self._ub0 = np.zeros(self.nv)
         self.qdot = np.zeros(self.nv)
+        self._qdot_before = np.zeros(self.nv)  # the solution before self.qdot (the chatter test)
+        self.damping = 0.0  # the chatter damping, added to mu
         self.status = CycleStatus()
         self.rebuilds = 0
         self.levels: list[_Level] = []
@@ -239,7 +266,10 @@ class HierarchicalSolver:
         self.rebuilds += 1
 
     def reset(self):
-        """Forget the warm starts (the next cycle starts cold)."""
+        """Forget the warm starts and the past solutions (the next cycle starts cold, undamped)."""
+        self.damping = 0.0
+        self.qdot[:] = 0.0
+        self._qdot_before[:] = 0.0
         for lv in self.levels:
             if lv.backend is not None:
                 lv.backend.reset()
@@ -302,12 +332,18 @@ class HierarchicalSolver:
         levels = self.levels
         status = CycleStatus()
         self._assemble_rows(state, dt)
+        self._update_damping(dt)
+        status.damping = self.damping
         t1 = time.perf_counter()
         status.t_assembly = t1 - t0
         x = np.zeros(self.nv)  # solution so far (qdot = 0 before any level)
         statuses = None
         self._verified = False
-        if self.daqp_hierarchy is not None:
+        if self.daqp_hierarchy is not None and self.damping > 0.0:
+            # DAQP's hierarchy damps far less than the cascade for the same mu on H (measured: mu = 0.1 left
+            # the out-of-reach L4 flipping at the velocity limits, 16 mrad per tick; the cascade 0.8 mrad)
+            status.message = "chatter damping: cascade"
+        elif self.daqp_hierarchy is not None:
             statuses = self._solve_daqp_hierarchy(x, status)
         one_call = statuses is not None  # (no per-level optimum of its own: residual = final residual)
         if statuses is None:
@@ -402,6 +438,21 @@ class HierarchicalSolver:
                 viol = max(viol, (self.lg - y[n_eq:]).max(), (y[n_eq:] - self.ug).max())
         return viol if np.isfinite(x).all() else math.nan
 
+    def _update_damping(self, dt: float) -> None:
+        """The chatter damping of this tick, from the last two solutions (module doc)."""
+        s = self.settings
+        last, before = self.qdot, self._qdot_before
+        n_last, n_before = float(last @ last), float(before @ before)
+        turned_back = (n_last > CHATTER_MIN_SPEED2 and n_before > CHATTER_MIN_SPEED2
+                       and float(last @ before) < -0.5 * math.sqrt(n_last * n_before))
+        if turned_back and s.chatter_damping > 0.0:
+            self.damping = min(max(2.0 * self.damping, s.chatter_damping), s.chatter_damping_max)
+        elif self.damping > 0.0:
+            self.damping *= math.exp(-dt / s.chatter_damping_decay_s)
+            if self.damping < CHATTER_OFF * s.chatter_damping:
+                self.damping = 0.0  # (and the one-call hierarchy is back)
+        np.copyto(before, last)
+
     # ------------------------------------------------------------------ the "daqp" hierarchy: one call
     def _solve_daqp_hierarchy(self, x, status):
         """The whole stack in one DAQP call when every level has the same bounds (no velocity allocation);
@@ -418,7 +469,7 @@ class HierarchicalSolver:
         hi[nv:nv + n_eq] = self.e
         np.copyto(self._tasks_hi, self._tasks_lo)
         ts = time.perf_counter()
-        res = self.daqp_hierarchy.solve(self.A_all, lo, hi)
+        res = self.daqp_hierarchy.solve(self.A_all, lo, hi, self.settings.regularization + self.damping)
         elapsed = time.perf_counter() - ts
         viol = self._violation(res.x, first.lb, first.ub) if res.ok else math.nan
         if not (res.ok and viol <= self.settings.check_tolerance):
@@ -451,7 +502,7 @@ class HierarchicalSolver:
                     lv.H += entry[1] * G
             for sl in lv.gram_rows:
                 lv.H += lv.Abar[sl].T @ lv.Abar[sl]
-        lv.H_diag += self.settings.regularization
+        lv.H_diag += self.settings.regularization + self.damping
         np.dot(lv.Abar.T, lv.bbar, out=lv.g)
         np.negative(lv.g, out=lv.g)
         if n_eq:

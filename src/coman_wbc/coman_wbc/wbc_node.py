@@ -129,6 +129,7 @@ class WbcNode(Node):
         self.velocity_expiry: dict[str, float] = {}
         self.tick_times: list[float] = []
         self.failures = 0
+        self.damped = False  # the IK's chatter damping on at the last tick
         self.ticks = 0
         self.filters: dict[str, object] = {}
         self.add_on_set_parameters_callback(self._validate_parameters)
@@ -524,6 +525,11 @@ class WbcNode(Node):
             self.log.warn("status", f"IK cycle not solved: {ik.status.message}; qdot = 0")
         elif not ik.status.ok:
             self.log.warn("status", f"IK cycle partly solved: {ik.status.message}; keeping the upper levels")
+        if (ik.status.damping > 0.0) != self.damped:
+            self.damped = not self.damped
+            self.get_logger().info(
+                "the IK's solution turned back on itself (a target out of reach?): chatter damping on, q_d held still"
+                if self.damped else "chatter damping off")
         q_joints = ik.joint_positions()
         qdot_joints = ik.joint_velocities()
         if np.isfinite(q_joints).all() and np.isfinite(qdot_joints).all():
@@ -588,7 +594,8 @@ class WbcNode(Node):
         summary.values = [KeyValue(key=k, value=v) for k, v in (
             ("ticks", str(self.ticks)), ("failures", str(self.failures)),
             ("tick_p50_us", f"{np.percentile(times, 50):.0f}"), ("tick_p99_us", f"{np.percentile(times, 99):.0f}"),
-            ("model_us", f"{1e6 * ik.status.t_model:.0f}"), ("qp_us", f"{1e6 * ik.status.t_qp:.0f}"))]
+            ("model_us", f"{1e6 * ik.status.t_model:.0f}"), ("qp_us", f"{1e6 * ik.status.t_qp:.0f}"),
+            ("chatter_damping", f"{ik.status.damping:.3g}"))]
         arr.status.append(summary)
         for lv in ik.status.levels:
             s = DiagnosticStatus(name=f"wbc: level {lv.index + 1} ({' + '.join(lv.tasks)})", hardware_id="coman")
