@@ -55,13 +55,14 @@ def test_malformed_data_on_every_input_crashes_nothing_and_no_bad_value_reaches_
     for topic in ("/cartesian/solution", *(f"/impedance/{limb}/command" for limb in LIMBS)):
         assert report["checked"].get(topic, 0) > 100, topic
 
-    # no stall through the flood: the robot's time advanced, the IK kept publishing, the limbs kept answering.
-    # Per robot second (lockstep), loosely: the flood takes CPU from every subscriber on 2 shared cores, and the IK,
-    # which the bridge does not wait for, gets fewer ticks per robot second (the figures are printed above)
+    # no stall through the flood: the robot's time advanced, the IK kept its rate, the limbs kept answering.
+    # Per robot second (lockstep), with a margin for the 2 shared cores (the figures are printed above; measured
+    # with the sampled inputs: IK 250 -> 236, limbs 1000 -> 956; before them, when every flood message was a
+    # callback: IK 249 -> 99, limbs 1000 -> 790)
     before, during = flood["before"], flood["during"]
     assert during["robot_s"] > 0.05, f"the robot's time hardly advanced during the flood: {flood}"
-    assert during["ik_solutions_per_s"] > 0.1 * before["ik_solutions_per_s"], flood
-    assert during["limb_commands_per_s_min"] > 0.25 * before["limb_commands_per_s_min"], flood
+    assert during["ik_solutions_per_s"] > 0.5 * before["ik_solutions_per_s"], flood
+    assert during["limb_commands_per_s_min"] > 0.5 * before["limb_commands_per_s_min"], flood
 
     # each rejection is logged, naming the input, and throttled (at most 5 lines per input per 2 s)
     # (which reasons of one input show depends on the throttle's windows: the reasons themselves are checked in

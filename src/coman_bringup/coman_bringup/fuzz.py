@@ -668,8 +668,12 @@ def flood(seconds: float, rate_hz: float, topics=FLOOD_TOPICS) -> dict:
 
 
 def start_flood(env: dict, seconds: float, rate_hz: float) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-m", "coman_bringup.fuzz", "flood", "--seconds", str(seconds),
-                             "--rate", str(rate_hz)], env=env, stdout=subprocess.PIPE, text=True)
+    """The flooding process, at the lowest CPU priority: a flood comes from another computer, whose CPU is not
+    the robot's; what the robot's nodes pay is receiving and refusing it (DDS and their takes). Measured: it
+    still sends 5.9 kHz per topic on the 2 shared cores (6.7 kHz at normal priority)."""
+    return subprocess.Popen(["nice", "-n", "19", sys.executable, "-m", "coman_bringup.fuzz", "flood",
+                             "--seconds", str(seconds), "--rate", str(rate_hz)],
+                            env=env, stdout=subprocess.PIPE, text=True)
 
 
 def finish_flood(proc: subprocess.Popen, timeout_s: float = 120.0) -> dict:
