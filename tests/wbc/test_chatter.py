@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from coman_wbc import CoM, Cartesian, Contact, JointLimits, Postural, RobotModel, Stack, SubTask, VelocityLimits, \
+from coman_wbc import CoM, Cartesian, Contact, JointLimits, Postural, RobotModel, SubTask, VelocityLimits, \
     WholeBodyIK
 
 DT = 0.004  # the node's rate

@@ -8,7 +8,6 @@ and, in realtime mode, from the wall clock.
 """
 from __future__ import annotations
 
-import gc
 import math
 import sys
 import time
@@ -17,7 +16,6 @@ import numpy as np
 import rclpy
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rcl_interfaces.msg import SetParametersResult
 from rosgraph_msgs.msg import Clock
@@ -26,7 +24,7 @@ from sensor_msgs.msg import Imu, JointState
 from coman_description import FT_SENSORS, IMU_FRAME, LIMBS, load_description
 from coman_ros.joint_state import JointStateReader, make_joint_state
 from coman_ros.params import check_choice, declare
-from coman_ros.run import make_executor
+from coman_ros.run import run_node
 from coman_ros.throttle import ThrottledLogger
 from coman_sim_bridge.model import BASE_BODY
 from coman_sim_bridge.simulation import Simulation
@@ -441,23 +439,7 @@ class SimBridge(Node):
 
 
 def main(args=None) -> int:
-    rclpy.init(args=sys.argv if args is None else args)
-    node = None
-    try:
-        node = SimBridge()
-        executor = make_executor()
-        executor.add_node(node)
-        gc.collect()
-        gc.freeze()  # start-up objects never need collecting again: shorter GC pauses in the loop
-        node.run(executor)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.close()
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node(SimBridge, args, loop=lambda node, executor: node.run(executor))
 
 
 if __name__ == "__main__":
