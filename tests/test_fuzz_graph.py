@@ -11,7 +11,7 @@ import time
 
 import pytest
 
-from coman_bringup.fuzz import FLOOD_TOPICS, Fuzzer, FuzzRun, Monitor, format_table, log_lines, start_graph
+from coman_bringup.fuzz import FLOOD_TOPICS, NODES, Fuzzer, FuzzRun, Monitor, format_table, log_lines, start_graph
 from coman_description import LIMBS
 
 TOPIC_EXAMPLES = 300
@@ -51,7 +51,7 @@ def test_malformed_data_on_every_input_crashes_nothing_and_no_bad_value_reaches_
         report["violation_examples"]
     assert report["accepted_invalid"] == [] and report["parameters_changed"] == []
     assert set(report["sent"]) == set(run.fuzzer.strategies)  # every input topic got malformed messages
-    assert sum(report["parameter_sets"].values()) == PARAMETER_EXAMPLES and len(report["parameter_sets"]) == 8
+    assert sum(report["parameter_sets"].values()) == PARAMETER_EXAMPLES and len(report["parameter_sets"]) == len(NODES)
     for topic in ("/cartesian/solution", *(f"/impedance/{limb}/command" for limb in LIMBS)):
         assert report["checked"].get(topic, 0) > 100, topic
 

@@ -45,7 +45,7 @@ NS = 1_000_000_000
 LIMIT_TOLERANCE = 1e-6  # rad, rad/s, N m: float rounding, not a margin
 TASK_TOPICS = ("l_wrist", "r_wrist", "l_sole", "r_sole", "com")
 TELEOP_TASKS = TASK_TOPICS
-NODES = ("/sim_bridge", *(f"/impedance/{limb}" for limb in LIMBS), "/wbc", "/teleop")
+NODES = ("/sim_bridge", *(f"/impedance/{limb}" for limb in LIMBS), "/wbc", "/teleop", "/cartesian_stiffness")
 FLOOD_TOPICS = ("/cartesian/r_wrist/reference", "/cartesian/solution")
 
 
@@ -455,6 +455,8 @@ def parameter_strategy(catalogue: dict):
             kinds.append("unstable gains")
         if name == "contact_force_hysteresis":
             kinds.append("hysteresis above threshold")
+        if name == "stiffness" and node == "/cartesian_stiffness":
+            kinds.append("bad stiffness matrix")
         kind = draw(st.sampled_from(kinds))
         if kind == "wrong type":
             other = draw(st.sampled_from([t for t in by_type if t != kind_type]))
@@ -486,6 +488,21 @@ def parameter_strategy(catalogue: dict):
                 c.strip() for c in descriptor.additional_constraints[len("one of:"):].split(",")}
             value = draw(by_type[Parameter.Type.STRING].filter(lambda s: s not in allowed))
             return node, kind, Parameter(name, kind_type, value)
+        if kind == "bad stiffness matrix":  # a length no matrix has, NaN/inf, not symmetric, not positive definite
+            # (an empty list is no request, which the node accepts: not drawn)
+            defect = draw(st.sampled_from(["length", "nan/inf", "asymmetric", "not positive definite"]))
+            if defect == "length":
+                values = draw(st.lists(st.floats(1.0, 1e4), min_size=1, max_size=40)
+                              .filter(lambda v: len(v) not in (3, 6, 9, 36)))
+            elif defect == "nan/inf":
+                values = draw(st.lists(st.floats(1.0, 1e4), min_size=6, max_size=6))
+                values[draw(st.integers(0, 5))] = draw(st.sampled_from([math.nan, math.inf, -math.inf]))
+            elif defect == "asymmetric":
+                values = [500.0, 10.0, 0.0, 0.0, 500.0, 0.0, 0.0, 0.0, 500.0]
+                values[1] += draw(st.floats(1.0, 1e3))
+            else:
+                values = draw(st.lists(st.floats(-1e4, 0.0), min_size=3, max_size=3))
+            return node, kind, Parameter(name, Parameter.Type.DOUBLE_ARRAY, values)
         if kind == "unstable gains":  # damping well below stiffness * step: the delayed loop is unstable
             stiffness = params["stiffness." + name.split(".", 1)[1]][1]
             value = draw(st.floats(0.0, 0.5 * stiffness * CONTROL_PERIOD_S))
@@ -563,21 +580,29 @@ class Fuzzer(BackgroundNode):
         for name, client in self.clients.items():
             if not client.wait_for_services(timeout_sec=timeout_s):
                 raise RuntimeError(f"no parameter services of {name}")
-            names = self._result(client.list_parameters([], 0)).result.names
-            descriptors = self._result(client.describe_parameters(names)).descriptors
-            values = self._result(client.get_parameters(names)).values
-            out[name] = {n: (d, _parameter_value(v)) for n, d, v in zip(names, descriptors, values)
+            names = self._call(lambda: client.list_parameters([], 0), name).result.names
+            descriptors = self._call(lambda: client.describe_parameters(names), name).descriptors
+            values = self._call(lambda: client.get_parameters(names), name).values
+            if len(values) != len(names):  # a node with an unset parameter answers get_parameters with nothing
+                values = [(self._call(lambda: client.get_parameters([n]), name).values or [None])[0] for n in names]
+            out[name] = {n: (d, None if v is None else _parameter_value(v))
+                         for n, d, v in zip(names, descriptors, values)
                          if not n.startswith("qos_overrides.") and n != "use_sim_time"}
         return out
 
     @staticmethod
-    def _result(future, timeout_s: float = 20.0):
-        deadline = time.monotonic() + timeout_s
-        while not future.done():
-            if time.monotonic() > deadline:
-                raise TimeoutError("no answer from a parameter service")
-            time.sleep(0.002)
-        return future.result()
+    def _call(request, node: str, timeout_s: float = 10.0, attempts: int = 3):
+        """The answer to `request()` (which sends a service request and returns its future), sent again when no
+        answer came within `timeout_s`: a request or an answer can be lost while DDS is still matching the
+        service's endpoints, or on a loaded machine (seen once in a fuzz run: list_parameters unanswered 20 s)."""
+        for _ in range(attempts):
+            future = request()
+            deadline = time.monotonic() + timeout_s
+            while not future.done() and time.monotonic() < deadline:
+                time.sleep(0.002)
+            if future.done():
+                return future.result()
+        raise TimeoutError(f"no answer from {node}'s parameter services ({attempts} x {timeout_s:g} s)")
 
     def set_parameters(self, examples: int, catalogue: dict, seed: int | None = None) -> None:
         """`examples` hypothesis-drawn invalid parameter sets; any that is accepted goes to `accepted_invalid`."""
@@ -589,7 +614,7 @@ class Fuzzer(BackgroundNode):
         @given(parameter_strategy(catalogue))
         def send(example):
             node, kind, param = example
-            result = self._result(self.clients[node].set_parameters([param])).results[0]
+            result = self._call(lambda: self.clients[node].set_parameters([param]), node).results[0]
             self.parameter_sets[node] = self.parameter_sets.get(node, 0) + 1
             self.defects[f"param {kind}"] = self.defects.get(f"param {kind}", 0) + 1
             if result.successful or not result.reason:
@@ -803,6 +828,7 @@ def start_graph(graph) -> None:
 
     start_robot(graph, "lockstep", ik=True)
     graph.add("teleop", "teleop_node", (), {"task": "r_wrist"})
+    graph.add_cartesian_stiffness()
 
 
 def healthy(report: dict) -> bool:
