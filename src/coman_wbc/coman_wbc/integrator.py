@@ -12,8 +12,10 @@ def integrate(model, q: np.ndarray, qdot: np.ndarray, dt: float, out: np.ndarray
               clip: bool = True) -> np.ndarray:
     """q (+) qdot dt for a RobotModel; into `out` if given (may be q itself)."""
     qn = pin.integrate(model.model, q, qdot * dt)
-    if clip:
-        np.clip(qn[BASE_NQ:], model.lower, model.upper, out=qn[BASE_NQ:])
+    if clip:  # (np.maximum, np.minimum: np.clip's Python wrappers cost more than both)
+        joints = qn[BASE_NQ:]
+        np.maximum(joints, model.lower, out=joints)
+        np.minimum(joints, model.upper, out=joints)
     if out is None:
         return qn
     np.copyto(out, qn)

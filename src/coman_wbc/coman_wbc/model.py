@@ -33,8 +33,8 @@ BASE_NQ = 7
 
 
 class RobotState:
-    """Model quantities at one configuration; filled in place by `RobotModel.update` (do not keep copies of
-    its arrays across ticks: they are overwritten)."""
+    """Model quantities at one configuration, as `RobotModel.update` left them: valid for this tick only (do not
+    keep its arrays across ticks: they are overwritten or replaced)."""
 
     def __init__(self, model: "RobotModel"):
         nv = model.nv
@@ -45,22 +45,33 @@ class RobotState:
         self.D = np.zeros(nv)
         self.g = np.zeros(nv)
         self.dg_dq = np.zeros((nv, nv))
-        self.com = np.zeros(3)
-        self.J_com = np.zeros((3, nv))
+        # the CoM and its Jacobian are views of pinocchio's data (its Data keeps them at fixed addresses), which
+        # every update refills: nothing to copy
+        self.com = model.data.com[0]
+        self.J_com = model.data.Jcom
+        # registered frames: what pinocchio's Python API returns, new objects every tick (it has no variant that
+        # writes into given arrays, so a preallocated copy would only add a copy)
+        self.placements: dict[int, pin.SE3] = {}
         self.jacobians: dict[int, np.ndarray] = {}
         self.tick = 0
 
     def placement(self, frame_id: int) -> pin.SE3:
-        """World placement of a frame (a view into pinocchio's data, valid for this tick)."""
-        return self.model.data.oMf[frame_id]
+        """World placement of a registered frame."""
+        try:
+            return self.placements[frame_id]
+        except KeyError:
+            raise self._unregistered(frame_id) from None
 
     def jacobian(self, frame_id: int) -> np.ndarray:
         """6 x nv LOCAL_WORLD_ALIGNED Jacobian of a registered frame."""
         try:
             return self.jacobians[frame_id]
         except KeyError:
-            name = self.model.model.frames[frame_id].name
-            raise KeyError(f"frame {name!r} was not registered with RobotModel.require(frames=...)") from None
+            raise self._unregistered(frame_id) from None
+
+    def _unregistered(self, frame_id: int) -> KeyError:
+        name = self.model.model.frames[frame_id].name
+        return KeyError(f"frame {name!r} was not registered with RobotModel.require(frames=...)")
 
 
 class RobotModel:
@@ -162,9 +173,7 @@ class RobotModel:
         ids = []
         for name in frames:
             fid = self.frame_id(name)
-            if fid not in self._frames:
-                self._frames[fid] = name
-                self.state.jacobians[fid] = np.zeros((6, self.nv))
+            self._frames.setdefault(fid, name)
             ids.append(fid)
         self.need_com |= com
         self.need_mass |= mass or cholesky
@@ -184,12 +193,11 @@ class RobotModel:
         m, d, s = self.model, self.data, self.state
         np.copyto(s.q, q)
         pin.computeJointJacobians(m, d, s.q)  # runs the forward kinematics too
-        pin.updateFramePlacements(m, d)
-        for fid in self._frames:
-            s.jacobians[fid][:] = pin.getFrameJacobian(m, d, fid, REFERENCE_FRAME)
-        if self.need_com:
-            s.J_com[:] = pin.jacobianCenterOfMass(m, d, s.q, False)
-            s.com[:] = d.com[0]
+        for fid in self._frames:  # the registered frames only (the model has 129)
+            s.placements[fid] = pin.updateFramePlacement(m, d, fid)
+            s.jacobians[fid] = pin.getFrameJacobian(m, d, fid, REFERENCE_FRAME)
+        if self.need_com:  # into s.com, s.J_com (views), from the kinematics above: no second pass over q
+            pin.jacobianCenterOfMass(m, d, False)
         if self.need_mass:
             pin.crba(m, d, s.q)
             if self._crba_symmetric:

@@ -137,9 +137,11 @@ def _norm(v) -> float:
 
 class _Level:
     """Preallocated data of one level for one structure, in the back-ends' layout:
-    G = [E; C_generic; C_band] (rows), lo = [lb; e; cl], hi = [ub; e; cu]; lb, ub, E, C, ... are views."""
+    G = [E; C_generic; C_band] (rows), lo = [lb; e; cl], hi = [ub; e; cu]; lb, ub, E, C, ... are views.
+    The first level has no band rows: its G, lo, hi are given (`rows_lo_hi`, the prefixes of the solver's
+    stacked arrays, which the constraints fill), so nothing is copied for it."""
 
-    def __init__(self, index, entries, nv, n_eq, n_gen, n_band, settings, Abar, bbar):
+    def __init__(self, index, entries, nv, n_eq, n_gen, n_band, settings, Abar, bbar, rows_lo_hi=None):
         self.index = index
         self.entries = entries  # [(task, entry)] entry = [task, weight] of the Stack (weight read each tick)
         self.names = tuple(t.name for t, _ in entries)
@@ -157,14 +159,20 @@ class _Level:
         self.n_eq = n_eq
         self.n_in = n_gen + n_band
         rows = n_eq + self.n_in
-        self.G = np.zeros((rows, nv))
-        self.lo = np.zeros(nv + rows)
-        self.hi = np.zeros(nv + rows)
+        self.shares_rows = rows_lo_hi is not None
+        if self.shares_rows:
+            self.G, self.lo, self.hi = rows_lo_hi
+        else:
+            self.G = np.zeros((rows, nv))
+            self.lo = np.zeros(nv + rows)
+            self.hi = np.zeros(nv + rows)
         self.lb, self.ub = self.lo[:nv], self.hi[:nv]
         self.band = slice(n_eq + n_gen, rows)            # rows of G
         self.band_b = slice(nv + n_eq + n_gen, nv + rows)  # entries of lo / hi
-        self._y = np.zeros(nv + rows)
-        self._t = np.zeros(nv + rows)
+        self._y = np.zeros(nv + rows)  # [x; G x]
+        self._y_x, self._y_rows = self._y[:nv], self._y[nv:]
+        self._t = np.zeros(2 * (nv + rows))  # [lo - y; y - hi]
+        self._below, self._above = self._t[:nv + rows], self._t[nv + rows:]
         self.x = np.zeros(nv)
         self.c = np.zeros(r)  # Abar x*
         self.res = np.zeros(r)
@@ -178,14 +186,13 @@ class _Level:
             self.gram_rows = [sl for sl, k in zip(self.slices, known) if not k]
 
     def violation(self, x) -> float:
-        """Largest violation of the bounds, contacts, generic rows and bands at x."""
-        y, t, nv = self._y, self._t, len(x)
-        y[:nv] = x
-        np.dot(self.G, x, out=y[nv:])
-        np.subtract(self.lo, y, out=t)
-        v = t.max()
-        np.subtract(y, self.hi, out=t)
-        return max(v, t.max(), 0.0)
+        """Largest violation of the bounds, contacts, generic rows and bands at x (nan if x is not finite)."""
+        np.copyto(self._y_x, x)
+        np.dot(self.G, x, out=self._y_rows)
+        np.subtract(self.lo, self._y, out=self._below)
+        np.subtract(self._y, self.hi, out=self._above)
+        v = float(np.maximum.reduce(self._t))  # (propagates nan)
+        return math.nan if math.isnan(v) else max(v, 0.0)
 
 
 class HierarchicalSolver:
@@ -213,8 +220,6 @@ class HierarchicalSolver:
                     t.anchors = _Frames(contacts)
         self._signature = None
         self._revision = -1
-        self._lb0 = np.zeros(self.nv)
-        self._ub0 = np.zeros(self.nv)
         self.qdot = np.zeros(self.nv)
         self._qdot_before = np.zeros(self.nv)  # the solution before self.qdot (the chatter test)
         self.damping = 0.0  # the chatter damping, added to mu
@@ -243,15 +248,29 @@ class HierarchicalSolver:
         self.E, self.Cg = self.A_all[:n_eq], self.A_all[n_eq:n_eq + n_gen]
         self.e = self.lo_all[nv:nv + n_eq]
         self.lg, self.ug = self.lo_all[nv + n_eq:nv + n_eq + n_gen], self.hi_all[nv + n_eq:nv + n_eq + n_gen]
+        self.e_hi = self.hi_all[nv:nv + n_eq]  # = e (contacts are lo = hi rows)
         self._tasks_lo = self.lo_all[nv + n_eq + n_gen:]
         self._tasks_hi = self.hi_all[nv + n_eq + n_gen:]
         self._check = np.zeros(nv)
         self._check_rows = np.zeros(n_eq + n_gen)
+        # every constraint's rows, as views (made once per structure: the constraints may cache views of them)
+        self._equality_rows, self._inequality_rows = [], []
+        r = 0
+        for c, k in zip(self.equalities, sig[1]):
+            self._equality_rows.append((c, self.E[r:r + k], self.e[r:r + k]))
+            r += k
+        r = 0
+        for c, k in zip(self.inequalities, sig[2]):
+            self._inequality_rows.append((c, self.Cg[r:r + k], self.lg[r:r + k], self.ug[r:r + k]))
+            r += k
+        self._active_tasks = [t for es in entries for t, _ in es]
         self.levels = []
         n_band, r = 0, n_eq + n_gen
         break_points = [nv + r]
+        first_rows = (self.A_all[:r], self.lo_all[:nv + r], self.hi_all[:nv + r])
         for i, (es, m) in enumerate(zip(entries, sizes)):
-            level = _Level(i, es, nv, n_eq, n_gen, n_band, s, self.A_all[r:r + m], self.lo_all[nv + r:nv + r + m])
+            level = _Level(i, es, nv, n_eq, n_gen, n_band, s, self.A_all[r:r + m], self.lo_all[nv + r:nv + r + m],
+                           first_rows if i == 0 else None)
             self.levels.append(level)
             n_band += m
             r += m
@@ -278,7 +297,7 @@ class HierarchicalSolver:
 
     # ------------------------------------------------------------------ one level, with its retries
     def _accept(self, lv, res) -> bool:
-        if res.ok and lv.violation(res.x) > self.settings.check_tolerance:
+        if res.ok and not lv.violation(res.x) <= self.settings.check_tolerance:
             res.ok = False
             res.status += ":violates_constraints"
         return res.ok
@@ -336,7 +355,8 @@ class HierarchicalSolver:
         status.damping = self.damping
         t1 = time.perf_counter()
         status.t_assembly = t1 - t0
-        x = np.zeros(self.nv)  # solution so far (qdot = 0 before any level)
+        x = self.qdot  # solution so far (qdot = 0 before any level)
+        x.fill(0.0)
         statuses = None
         self._verified = False
         if self.daqp_hierarchy is not None and self.damping > 0.0:
@@ -351,56 +371,58 @@ class HierarchicalSolver:
         t2 = time.perf_counter()
         status.t_qp = t2 - t1 - status.t_assembly_qp
         status.t_assembly += status.t_assembly_qp
-        # the result: checked against the last level's bounds, the contacts and the generic rows
-        # (unless the last level's own solve was verified at this x already)
-        if levels and not status.zeroed and not self._verified:
-            last = levels[-1]
-            viol = self._violation(x, last.lb, last.ub)
-            if not math.isfinite(viol) or viol > self.settings.check_tolerance:
+        # the result: checked against the last level's bounds, the contacts and the generic rows (unless the
+        # last level's own solve was verified at this x already), and clipped into those bounds (the solvers
+        # meet them to their primal tolerance)
+        last = levels[-1] if levels else None
+        if levels and not status.zeroed:
+            viol = 0.0 if self._verified else self._violation(x, last.lb, last.ub)
+            if not viol <= self.settings.check_tolerance:
                 status.ok = False
                 status.zeroed = True
                 status.message = f"solution violates bounds/contacts by {viol:.3g}; qdot = 0"
-                x[:] = 0.0
+                x.fill(0.0)
             else:
-                np.clip(x, last.lb, last.ub, out=x)
-        elif levels and not status.zeroed:
-            np.clip(x, levels[-1].lb, levels[-1].ub, out=x)
+                np.maximum(x, last.lb, out=x)
+                np.minimum(x, last.ub, out=x)
         for lv, st in zip(levels, statuses):
             if lv.m:
                 np.dot(lv.Abar, x, out=lv.res)
                 lv.res -= lv.bbar
                 st.final_residual = _norm(lv.res)
-                if one_call or st.status in ("determined", "skipped", "not_solved"):
+                # the last level's own solve is this x when the cascade verified it (its residual was left
+                # for here)
+                if one_call or st.status in ("determined", "skipped", "not_solved") or (
+                        lv is last and self._verified):
                     st.residual = st.final_residual
         status.levels = statuses
         status.t_total = time.perf_counter() - t0
-        np.copyto(self.qdot, x)
         self.status = status
-        return self.qdot
+        return x
 
     def _assemble_rows(self, state, dt) -> None:
         """Every level's weighted rows and bounds, the contacts and the generic rows (what both hierarchies
         need); the cascade's per-level H, g come later, for the levels it solves."""
         levels, n_levels = self.levels, len(self.levels)
+        for t in self._active_tasks:
+            t.update(state, dt)
+        for c, E, e in self._equality_rows:
+            c.update(state, dt, E, e)
+        np.copyto(self.e_hi, self.e)
+        for c, C, lower, upper in self._inequality_rows:
+            c.update(state, dt, C, lower, upper)
+        if levels:
+            # the bounds of every level: the level-independent ones into the first level's, copied to the
+            # others, then each level's own
+            first = levels[0]
+            first.lb.fill(-np.inf)
+            first.ub.fill(np.inf)
+            for c in self.bounds_static:
+                c.apply(state, dt, 0, n_levels, first.lb, first.ub)
+            for lv in levels[1:]:
+                np.copyto(lv.lb, first.lb)
+                np.copyto(lv.ub, first.ub)
         for lv in levels:
-            for t, _ in lv.entries:
-                t.update(state, dt)
-        r = 0
-        for c in self.equalities:
-            c.update(state, dt, self.E[r:r + c.rows], self.e[r:r + c.rows])
-            r += c.rows
-        r = 0
-        for c in self.inequalities:
-            c.update(state, dt, self.Cg[r:r + c.rows], self.lg[r:r + c.rows], self.ug[r:r + c.rows])
-            r += c.rows
-        lb0, ub0 = self._lb0, self._ub0
-        lb0.fill(-np.inf)
-        ub0.fill(np.inf)
-        for c in self.bounds_static:
-            c.apply(state, dt, 0, n_levels, lb0, ub0)
-        for lv in levels:
-            np.copyto(lv.lb, lb0)
-            np.copyto(lv.ub, ub0)
             for c in self.bounds_level:
                 c.apply(state, dt, lv.index, n_levels, lv.lb, lv.ub)
             for (t, entry), sl in zip(lv.entries, lv.slices):
@@ -462,21 +484,19 @@ class HierarchicalSolver:
         if not all(c.same_for_all_levels(len(levels)) for c in self.bounds_level):
             status.message = "daqp hierarchy: the levels have different bounds (velocity allocation); cascade"
             return None
-        nv, n_eq = self.nv, self.n_eq
-        lo, hi = self.lo_all, self.hi_all
-        np.copyto(lo[:nv], first.lb)
-        np.copyto(hi[:nv], first.ub)
-        hi[nv:nv + n_eq] = self.e
+        # (lo_all, hi_all begin with the first level's bounds and the contacts: see _build)
         np.copyto(self._tasks_hi, self._tasks_lo)
         ts = time.perf_counter()
-        res = self.daqp_hierarchy.solve(self.A_all, lo, hi, self.settings.regularization + self.damping)
+        res = self.daqp_hierarchy.solve(self.A_all, self.lo_all, self.hi_all,
+                                        self.settings.regularization + self.damping)
         elapsed = time.perf_counter() - ts
         viol = self._violation(res.x, first.lb, first.ub) if res.ok else math.nan
         if not (res.ok and viol <= self.settings.check_tolerance):
             self.daqp_hierarchy.reset()
             status.message = f"daqp hierarchy: {res.status}, violation {viol:.3g}; solved by the cascade"
             return None
-        np.clip(res.x, first.lb, first.ub, out=x)  # (within check_tolerance of them: DAQP's primal tolerance)
+        np.maximum(res.x, first.lb, out=x)  # (within check_tolerance of them: DAQP's primal tolerance)
+        np.minimum(x, first.ub, out=x)
         self._verified = True  # against the bounds of every level, the contacts and the generic rows
         statuses = []
         label = f"hierarchy:{res.status}"
@@ -505,11 +525,11 @@ class HierarchicalSolver:
         lv.H_diag += self.settings.regularization + self.damping
         np.dot(lv.Abar.T, lv.bbar, out=lv.g)
         np.negative(lv.g, out=lv.g)
-        if n_eq:
+        if n_eq and not lv.shares_rows:
             lv.G[:n_eq] = self.E
             lv.lo[nv:nv + n_eq] = self.e
             lv.hi[nv:nv + n_eq] = self.e
-        if n_gen:
+        if n_gen and not lv.shares_rows:
             lv.G[n_eq:n_eq + n_gen] = self.Cg
             lv.lo[nv + n_eq:nv + n_eq + n_gen] = self.lg
             lv.hi[nv + n_eq:nv + n_eq + n_gen] = self.ug
@@ -523,6 +543,7 @@ class HierarchicalSolver:
         failed = None
         aborted = determined = False
         statuses = []
+        last = self.levels[-1]
         for lv in self.levels:
             st = LevelStatus(lv.index, lv.names, lv.m)
             statuses.append(st)
@@ -558,7 +579,9 @@ class HierarchicalSolver:
             np.copyto(lv.x, x)
             # x is verified against this level's bounds; the final check is needed only if a level below
             # changes nothing (determined, failed and kept) and has other bounds
-            self._verified = lv is self.levels[-1] and res.ok
+            self._verified = lv is last and res.ok
+            if self._verified:  # its residual is its final residual, computed with the result
+                continue
             np.dot(lv.Abar, x, out=lv.c)
             np.subtract(lv.c, lv.bbar, out=lv.res)
             st.residual = _norm(lv.res)
@@ -570,6 +593,11 @@ class HierarchicalSolver:
             status.ok = False
             what = f"level {failed.index + 1} ({'+'.join(failed.names)}) failed: {statuses[failed.index].status}"
             if aborted or s.on_failure == "zero":
+                if self._verified:  # the last level's residual at its own solve, before x is dropped
+                    np.dot(last.Abar, x, out=last.res)
+                    last.res -= last.bbar
+                    statuses[-1].residual = _norm(last.res)
+                    self._verified = False
                 x[:] = 0.0
                 status.zeroed = True
                 status.message = what + "; qdot = 0"

@@ -15,6 +15,8 @@ change: the solver re-sizes its QPs once).
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pinocchio as pin
 
@@ -34,7 +36,7 @@ class Contact(EqualityConstraint):
         self.max_angular_step = float(max_angular_step)  # rad per tick
         self._placements: dict[str, tuple] = {}  # frame -> (p_c, R_c^T) of the contact
         self._R_err = np.zeros((3, 3))
-        self._cap_buffer, self._cap_key = None, None  # see _cap_buffers
+        self._views, self._views_of = None, None  # see _rows
 
     def _bind(self, model):
         self._ids = model.require(frames=self.frames)
@@ -58,43 +60,42 @@ class Contact(EqualityConstraint):
         return 6 * len(self.frames)
 
     def update(self, state, dt, E, e):
+        rows = self._rows(E, e)
         if self.gain <= 0.0:
-            for k, fid in enumerate(self._ids):
-                E[6 * k:6 * k + 6] = state.jacobian(fid)
+            for (E_k, _, _), fid in zip(rows, self._ids):
+                np.copyto(E_k, state.jacobian(fid))
             e[:] = 0.0
             return
         R_err = self._R_err
-        for k, (name, fid) in enumerate(zip(self.frames, self._ids)):
-            E[6 * k:6 * k + 6] = state.jacobian(fid)
+        for (E_k, e_lin, e_ang), name, fid in zip(rows, self.frames, self._ids):
+            np.copyto(E_k, state.jacobian(fid))
             oMf = state.placement(fid)
-            p, R = oMf.translation, oMf.rotation  # views into pinocchio's data: read only
             ref = self._placements.get(name)
             if ref is None:  # anchored where the foot is now, as arrays (p_c, R_c^T)
-                ref = self._placements[name] = (p.copy(), R.T.copy())
-            np.subtract(p, ref[0], out=e[6 * k:6 * k + 3])
-            np.dot(R, ref[1], out=R_err)
-            e[6 * k + 3:6 * k + 6] = pin.log3(R_err)
+                ref = self._placements[name] = (oMf.translation.copy(), oMf.rotation.T.copy())
+            np.subtract(oMf.translation, ref[0], out=e_lin)
+            np.dot(oMf.rotation, ref[1], out=R_err)
+            np.copyto(e_ang, pin.log3(R_err))
         e *= -self.gain / dt
-        # the caps, per 3-vector [linear, angular] of every foot (one pass; rarely active)
-        rows = e.reshape(-1, 3)
-        caps, squares, norms, over = self._cap_buffers(len(rows), dt)
-        np.multiply(rows, rows, out=squares)
-        squares.sum(axis=1, out=norms)
-        np.sqrt(norms, out=norms)
-        np.greater(norms, caps, out=over)
-        if over.any():
-            rows[over] *= (caps[over] / norms[over])[:, None]
+        # the caps, per 3-vector [linear, angular] of every foot; rarely active. The norms of a few 3-vectors
+        # on Python floats cost less than the numpy calls that would compute them
+        caps = (self.max_linear_step / dt, self.max_angular_step / dt)
+        values = e.tolist()
+        for i in range(0, len(values), 3):
+            x, y, z = values[i:i + 3]
+            norm = math.sqrt(x * x + y * y + z * z)
+            cap = caps[(i // 3) % 2]
+            if norm > cap:
+                e[i:i + 3] *= cap / norm
 
-    def _cap_buffers(self, n: int, dt: float):
-        """Per 3-vector caps (m/s, rad/s) and work arrays, remade only when the frames, caps or dt change."""
-        key = (n, self.max_linear_step, self.max_angular_step, dt)
-        if self._cap_key != key:
-            caps = np.empty(n)
-            caps[0::2] = self.max_linear_step / dt
-            caps[1::2] = self.max_angular_step / dt
-            self._cap_buffer = (caps, np.empty((n, 3)), np.empty(n), np.empty(n, dtype=bool))
-            self._cap_key = key
-        return self._cap_buffer
+    def _rows(self, E, e):
+        """Per frame: its 6 rows of E and the linear and angular 3 entries of e (views, remade only when the
+        solver hands other arrays: it re-sizes the QPs when the frames change)."""
+        if self._views_of is None or self._views_of[0] is not E or self._views_of[1] is not e:
+            self._views = [(E[6 * k:6 * k + 6], e[6 * k:6 * k + 3], e[6 * k + 3:6 * k + 6])
+                           for k in range(len(self.frames))]
+            self._views_of = (E, e)
+        return self._views
 
     def parameters(self):
         return {"type": self.type_name, "frames": list(self.frames), "gain": self.gain,

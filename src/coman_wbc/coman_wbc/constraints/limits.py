@@ -34,21 +34,19 @@ class JointLimits(BoundConstraint):
         self.gain = float(gain)
 
     def _bind(self, model):
-        self._lo = np.zeros(model.n_joints)
-        self._hi = np.zeros(model.n_joints)
+        # both sides in one (2, n_joints) array, so that each step is one numpy call for both
+        self._limits = np.stack([model.lower, model.upper])
+        self._bounds = np.zeros_like(self._limits)
+        self._lo, self._hi = self._bounds
 
     def apply(self, state, dt, level, n_levels, lb, ub):
-        m = self.model
-        q = state.q[BASE_NQ:]
-        k = self.gain / dt
-        np.subtract(m.lower, q, out=self._lo)
-        self._lo *= k
+        np.subtract(self._limits, state.q[BASE_NQ:], out=self._bounds)
+        self._bounds *= self.gain / dt
         np.minimum(self._lo, 0.0, out=self._lo)
-        np.subtract(m.upper, q, out=self._hi)
-        self._hi *= k
         np.maximum(self._hi, 0.0, out=self._hi)
-        np.maximum(lb[BASE_NV:], self._lo, out=lb[BASE_NV:])
-        np.minimum(ub[BASE_NV:], self._hi, out=ub[BASE_NV:])
+        lb_joints, ub_joints = lb[BASE_NV:], ub[BASE_NV:]
+        np.maximum(lb_joints, self._lo, out=lb_joints)
+        np.minimum(ub_joints, self._hi, out=ub_joints)
 
     def parameters(self):
         return {"type": self.type_name, "gain": self.gain}
@@ -83,8 +81,9 @@ class VelocityLimits(BoundConstraint):
             v[model.idx_v] = np.asarray(spec, dtype=float)  # project order
         if not np.all(np.isfinite(v)) or np.any(v <= 0):
             raise ValueError("velocity limits must be finite and positive")
+        v.setflags(write=False)  # (the scaled bounds below are made from it once)
         self.vmax = v
-        self._scaled = np.zeros(model.nv)
+        self._scaled = {}  # level -> (alpha_i, -alpha_i vmax, alpha_i vmax), remade when alpha_i changes
 
     def alpha_of(self, level: int, n_levels: int) -> float:
         """alpha_i of level `level` (0-based) in a stack of n_levels (velocity allocation)."""
@@ -102,10 +101,13 @@ class VelocityLimits(BoundConstraint):
         return all(self.alpha_of(i, n_levels) == first for i in range(1, n_levels))
 
     def apply(self, state, dt, level, n_levels, lb, ub):
-        np.multiply(self.vmax, self.alpha_of(level, n_levels), out=self._scaled)
-        np.minimum(ub, self._scaled, out=ub)
-        self._scaled *= -1.0
-        np.maximum(lb, self._scaled, out=lb)
+        alpha = self.alpha_of(level, n_levels)
+        scaled = self._scaled.get(level)
+        if scaled is None or scaled[0] != alpha:
+            upper = alpha * self.vmax
+            scaled = self._scaled[level] = (alpha, -upper, upper)
+        np.maximum(lb, scaled[1], out=lb)
+        np.minimum(ub, scaled[2], out=ub)
 
     def parameters(self):
         spec = self.limits_spec

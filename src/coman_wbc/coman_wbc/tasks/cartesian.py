@@ -52,6 +52,7 @@ class Cartesian(Task):
         self.orientation_gain = float(orientation_gain)
         self.reference: pin.SE3 | None = None  # None: hold the pose of the first update
         self.velocity = np.zeros(6)  # feedforward twist
+        self._feedforward = False  # velocity != 0 (b += velocity is skipped otherwise)
         self._skew = np.zeros((3, 3))
         self._tmp = None
         self._Rerr = np.zeros((3, 3))
@@ -62,6 +63,9 @@ class Cartesian(Task):
         self.fid = ids[0]
         self.bid = ids[1] if self.base else None
         self._tmp = np.zeros((3, model.nv))
+        # the error's and b's position and orientation rows, as views (made once: slicing costs every tick)
+        self._e_lin, self._e_ang = self.error[:3], self.error[3:]
+        self._b_ang = self.b[3:]
 
     def set_frame(self, frame: str) -> None:
         """Track another frame (e.g. the swing foot changing sides). The reference is dropped: the task holds
@@ -73,6 +77,7 @@ class Cartesian(Task):
             self.fid = self.model.require(frames=[frame])[0]
         self.reference = None
         self.velocity[:] = 0.0
+        self._feedforward = False
 
     def set_reference(self, pose, velocity=None):
         """Desired pose (pin.SE3, 4x4, [xyz qxyzw]) in world, or in the base frame for a relative task; a
@@ -91,6 +96,7 @@ class Cartesian(Task):
             self.velocity[:] = 0.0
         else:
             self.velocity[:] = velocity
+        self._feedforward = bool(self.velocity.any())
 
     def pose(self, state) -> pin.SE3:
         """Current pose of the frame (in world, or in the base frame)."""
@@ -125,14 +131,14 @@ class Cartesian(Task):
         ref = self.reference
         if ref is not self._ref_seen:  # cache the reference's arrays (pinocchio returns copies on access)
             self._ref_seen, self._p_ref, self._RrefT = ref, ref.translation, ref.rotation.T.copy()
-        e = self.error
-        np.subtract(p, self._p_ref, out=e[:3])
+        np.subtract(p, self._p_ref, out=self._e_lin)
         np.dot(R, self._RrefT, out=self._Rerr)
-        e[3:] = pin.log3(self._Rerr)
-        k = self.gain / dt
-        np.multiply(e, -k, out=self.b)
-        self.b[3:] *= self.orientation_gain
-        self.b += self.velocity
+        np.copyto(self._e_ang, pin.log3(self._Rerr))
+        np.multiply(self.error, -self.gain / dt, out=self.b)
+        if self.orientation_gain != 1.0:
+            self._b_ang *= self.orientation_gain
+        if self._feedforward:
+            self.b += self.velocity
 
     def parameters(self):
         return {"type": self.kind, "frame": self.frame, "base": self.base, "gain": self.gain,

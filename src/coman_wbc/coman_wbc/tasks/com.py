@@ -17,6 +17,7 @@ class CoM(Task):
         super().__init__(name, 3, gain=gain, weight=weight)
         self.reference: np.ndarray | None = None
         self.velocity = np.zeros(3)
+        self._feedforward = False  # velocity != 0 (b += velocity is skipped otherwise)
 
     def _bind(self, model):
         model.require(com=True)
@@ -24,6 +25,7 @@ class CoM(Task):
     def set_reference(self, position, velocity=None):
         self.reference = np.array(position, dtype=float).reshape(3)
         self.velocity[:] = 0.0 if velocity is None else velocity
+        self._feedforward = bool(self.velocity.any())
 
     def hold(self, state):
         self.set_reference(state.com)
@@ -31,7 +33,8 @@ class CoM(Task):
     def update(self, state, dt):
         if self.reference is None:
             self.reference = state.com.copy()
-        self.A[:] = state.J_com
+        np.copyto(self.A, state.J_com)
         np.subtract(state.com, self.reference, out=self.error)
         np.multiply(self.error, -self.gain / dt, out=self.b)
-        self.b += self.velocity
+        if self._feedforward:
+            self.b += self.velocity

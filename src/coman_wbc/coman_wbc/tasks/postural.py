@@ -50,6 +50,7 @@ class Postural(Task):
         self.A = np.zeros((self.dim, model.nv))
         self.b = np.zeros(self.dim)
         self.error = np.zeros(self.dim)
+        self._e_joints = self.error[BASE_NV:]  # (the base rows stay 0)
         self.axes = BASE_AXES + model.pin_joint_names
         self._v = np.zeros(model.nv)
         self._sqrtD = np.zeros(model.nv)
@@ -95,8 +96,7 @@ class Postural(Task):
     def _base_velocity(self, state, v):
         """v_b with J_c,b v_b + J_c,j v_j = 0 for the anchor frames (least squares)."""
         frames = self.anchor_frames()
-        if not frames:
-            v[:BASE_NV] = 0.0
+        if not frames:  # v_b = -(lambda/dt) e_b = 0 already (e_b = 0)
             return
         m = self.model
         Jb = np.empty((6 * len(frames), BASE_NV))
@@ -114,17 +114,14 @@ class Postural(Task):
             v[:BASE_NV] = np.linalg.solve(Jb.T @ Jb, Jb.T @ r)
 
     def update(self, state, dt):
-        e = self.error
-        np.subtract(state.q[BASE_NQ:], self.reference, out=e[BASE_NV:])
-        v = self._v
-        np.multiply(e, -self.gain / dt, out=v)
+        np.subtract(state.q[BASE_NQ:], self.reference, out=self._e_joints)
+        v = self._v if self.weighting == "mass" else self.b  # (identity: b = v)
+        np.multiply(self.error, -self.gain / dt, out=v)
         self._base_velocity(state, v)
         if self.weighting == "mass":
             np.sqrt(state.D, out=self._sqrtD)
             np.multiply(state.U.T, self._sqrtD[:, None], out=self.A)  # D^1/2 U^T
             np.dot(self.A, v, out=self.b)
-        else:
-            np.copyto(self.b, v)
 
     def parameters(self):
         a = self.anchors
