@@ -21,6 +21,7 @@ retry path of the solver).
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -72,9 +73,10 @@ class DaqpBackend(Backend):
 
     def _result(self, x, flag, info):
         # only 1 (optimal) and 2 (soft optimal) are solutions; 0.11 also returns undocumented positive flags
-        # with violated constraints on degenerate problems
-        ok = flag in (1, 2) and np.isfinite(x).all()
-        return QPResult(x, bool(ok), int(info["iterations"]), self.EXIT.get(flag, f"exitflag {flag}"))
+        # with violated constraints on degenerate problems. A finite sum means a finite x (one reduction instead
+        # of isfinite + all); a sum that overflows (|x| ~ 1e307) is no solution either
+        ok = flag in (1, 2) and math.isfinite(np.add.reduce(x))
+        return QPResult(x, ok, int(info["iterations"]), self.EXIT.get(flag) or f"exitflag {flag}")
 
     def solve(self, H, g, G, lo, hi):
         if self.model is None:

@@ -29,7 +29,7 @@ class WholeBodyIK:
         self.stack = stack.bind(self.model)
         self.solver = HierarchicalSolver(self.stack, self.model, settings)
         self.q = np.array(q0 if q0 is not None else self.model.home_configuration(), dtype=float)
-        self.qdot = np.zeros(self.model.nv)
+        self.qdot = self.solver.qdot  # the solver's result array (filled in place every tick)
         self.reset(self.q)
 
     @classmethod
@@ -135,8 +135,7 @@ class WholeBodyIK:
             self._reanchor_contacts()
         state = self.model.update(self.q)
         t1 = time.perf_counter()
-        qdot = self.solver.solve(state, dt)
-        np.copyto(self.qdot, qdot)
+        self.solver.solve(state, dt)  # into self.qdot
         status = self.solver.status
         status.t_model = t1 - t0
         if integrate:

@@ -132,7 +132,13 @@ class _Frames:
 
 
 def _norm(v) -> float:
-    return math.sqrt(v @ v)
+    return math.sqrt(np.dot(v, v))
+
+
+def _clip(x, lower, upper, out):
+    """np.clip(x, lower, upper, out=out) without its Python wrappers (which cost more than the two calls)."""
+    np.maximum(x, lower, out=out)
+    np.minimum(out, upper, out=out)
 
 
 class _Level:
@@ -176,6 +182,8 @@ class _Level:
         self.x = np.zeros(nv)
         self.c = np.zeros(r)  # Abar x*
         self.res = np.zeros(r)
+        self._Abar_rows = [Abar[sl] for sl in self.slices]  # each task's rows (views)
+        self._bbar_rows = [bbar[sl] for sl in self.slices]
         self.backend = None  # created at the first cascade solve (never, if the "daqp" hierarchy solves the stack)
         self.fallback = None
         # H = Abar^T Abar, but from A^T A directly for the tasks that know it (the M-weighted posture: M; the
@@ -184,6 +192,19 @@ class _Level:
         self.gram_rows = None
         if any(known) and sum(t.dim for (t, _), k in zip(entries, known) if k) > nv:
             self.gram_rows = [sl for sl, k in zip(self.slices, known) if not k]
+
+    def weighted_rows(self) -> None:
+        """Abar = [sqrt(w_k) A_k], bbar = [sqrt(w_k) b_k] from the tasks' A, b (the weights are read every
+        tick: set_weight changes them at run time)."""
+        for (t, entry), A_k, b_k in zip(self.entries, self._Abar_rows, self._bbar_rows):
+            w = entry[1]
+            if w == 1.0:
+                np.copyto(A_k, t.A)
+                np.copyto(b_k, t.b)
+            else:
+                sw = math.sqrt(w)
+                np.multiply(t.A, sw, out=A_k)
+                np.multiply(t.b, sw, out=b_k)
 
     def violation(self, x) -> float:
         """Largest violation of the bounds, contacts, generic rows and bands at x (nan if x is not finite)."""
@@ -371,20 +392,19 @@ class HierarchicalSolver:
         t2 = time.perf_counter()
         status.t_qp = t2 - t1 - status.t_assembly_qp
         status.t_assembly += status.t_assembly_qp
-        # the result: checked against the last level's bounds, the contacts and the generic rows (unless the
-        # last level's own solve was verified at this x already), and clipped into those bounds (the solvers
-        # meet them to their primal tolerance)
+        # the result: checked against the last level's bounds, the contacts and the generic rows, and clipped
+        # into those bounds (the solvers meet them to their primal tolerance), unless the last level's own
+        # solve was verified and clipped at this x already
         last = levels[-1] if levels else None
-        if levels and not status.zeroed:
-            viol = 0.0 if self._verified else self._violation(x, last.lb, last.ub)
+        if levels and not status.zeroed and not self._verified:
+            viol = self._violation(x, last.lb, last.ub)
             if not viol <= self.settings.check_tolerance:
                 status.ok = False
                 status.zeroed = True
                 status.message = f"solution violates bounds/contacts by {viol:.3g}; qdot = 0"
                 x.fill(0.0)
             else:
-                np.maximum(x, last.lb, out=x)
-                np.minimum(x, last.ub, out=x)
+                _clip(x, last.lb, last.ub, out=x)
         for lv, st in zip(levels, statuses):
             if lv.m:
                 np.dot(lv.Abar, x, out=lv.res)
@@ -425,15 +445,7 @@ class HierarchicalSolver:
         for lv in levels:
             for c in self.bounds_level:
                 c.apply(state, dt, lv.index, n_levels, lv.lb, lv.ub)
-            for (t, entry), sl in zip(lv.entries, lv.slices):
-                w = entry[1]
-                if w == 1.0:
-                    np.copyto(lv.Abar[sl], t.A)
-                    np.copyto(lv.bbar[sl], t.b)
-                else:
-                    sw = math.sqrt(w)
-                    np.multiply(t.A, sw, out=lv.Abar[sl])
-                    np.multiply(t.b, sw, out=lv.bbar[sl])
+            lv.weighted_rows()
         if levels and not self._bounds_checked:
             bad = np.flatnonzero(~(np.isfinite(levels[-1].lb) & np.isfinite(levels[-1].ub)))
             if len(bad):
@@ -495,8 +507,7 @@ class HierarchicalSolver:
             self.daqp_hierarchy.reset()
             status.message = f"daqp hierarchy: {res.status}, violation {viol:.3g}; solved by the cascade"
             return None
-        np.maximum(res.x, first.lb, out=x)  # (within check_tolerance of them: DAQP's primal tolerance)
-        np.minimum(x, first.ub, out=x)
+        _clip(res.x, first.lb, first.ub, out=x)  # (within check_tolerance of them: DAQP's primal tolerance)
         self._verified = True  # against the bounds of every level, the contacts and the generic rows
         statuses = []
         label = f"hierarchy:{res.status}"
@@ -568,7 +579,9 @@ class HierarchicalSolver:
             res = self._solve_level(lv, x, st)
             st.time = time.perf_counter() - ts
             st.iterations, st.status, st.ok = res.iterations, res.status, res.ok
-            if res.ok:
+            if res.ok and lv is last:  # the result, clipped into its bounds (met to the solver's tolerance)
+                _clip(res.x, lv.lb, lv.ub, out=x)
+            elif res.ok:
                 np.copyto(x, res.x)
             elif s.on_failure == "keep" and solved:
                 # keep the solution of the levels above: feasible, and its band rows stay consistent below

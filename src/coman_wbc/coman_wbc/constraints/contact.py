@@ -61,14 +61,13 @@ class Contact(EqualityConstraint):
 
     def update(self, state, dt, E, e):
         rows = self._rows(E, e)
+        for (E_k, _, _), fid in zip(rows, self._ids):
+            np.copyto(E_k, state.jacobian(fid))
         if self.gain <= 0.0:
-            for (E_k, _, _), fid in zip(rows, self._ids):
-                np.copyto(E_k, state.jacobian(fid))
             e[:] = 0.0
             return
         R_err = self._R_err
-        for (E_k, e_lin, e_ang), name, fid in zip(rows, self.frames, self._ids):
-            np.copyto(E_k, state.jacobian(fid))
+        for (_, e_lin, e_ang), name, fid in zip(rows, self.frames, self._ids):
             oMf = state.placement(fid)
             ref = self._placements.get(name)
             if ref is None:  # anchored where the foot is now, as arrays (p_c, R_c^T)
@@ -80,17 +79,16 @@ class Contact(EqualityConstraint):
         # the caps, per 3-vector [linear, angular] of every foot; rarely active. The norms of a few 3-vectors
         # on Python floats cost less than the numpy calls that would compute them
         caps = (self.max_linear_step / dt, self.max_angular_step / dt)
-        values = e.tolist()
-        for i in range(0, len(values), 3):
-            x, y, z = values[i:i + 3]
+        values = iter(e.tolist())
+        for k, (x, y, z) in enumerate(zip(values, values, values)):
             norm = math.sqrt(x * x + y * y + z * z)
-            cap = caps[(i // 3) % 2]
+            cap = caps[k % 2]
             if norm > cap:
-                e[i:i + 3] *= cap / norm
+                e[3 * k:3 * k + 3] *= cap / norm
 
     def _rows(self, E, e):
         """Per frame: its 6 rows of E and the linear and angular 3 entries of e (views, remade only when the
-        solver hands other arrays: it re-sizes the QPs when the frames change)."""
+        solver hands other arrays: it re-sizes the QPs when the number of frames changes)."""
         if self._views_of is None or self._views_of[0] is not E or self._views_of[1] is not e:
             self._views = [(E[6 * k:6 * k + 6], e[6 * k:6 * k + 3], e[6 * k + 3:6 * k + 6])
                            for k in range(len(self.frames))]

@@ -72,6 +72,10 @@ class Task:
     def update(self, state, dt: float) -> None:  # pragma: no cover - interface
         raise NotImplementedError
 
+    def update_rows(self, state, dt: float, rows: tuple) -> None:
+        """Fill at least `rows` of A, b and error (a SubTask's); by default all of them."""
+        self.update(state, dt)
+
     def hold(self, state) -> None:
         """Set the reference to the current value (used at reset: hold the present posture)."""
 
@@ -172,6 +176,7 @@ class SubTask(Task):
         self.axes = tuple(self.parent.axes[r] for r in self.rows) if self.parent.axes else ()
         # contiguous ascending rows (the position rows of a pose, the joints of a posture): A, b and error are
         # views of the parent's, which fills them in place, so nothing is copied per tick
+        self._row_tuple = tuple(int(r) for r in self.rows)  # (what the parent's update_rows reads)
         r0 = int(self.rows[0]) if self.dim else 0
         self.contiguous = bool(self.dim) and np.array_equal(self.rows, np.arange(r0, r0 + self.dim))
         if self.contiguous:
@@ -183,7 +188,7 @@ class SubTask(Task):
             self.error = np.zeros(self.dim)
 
     def update(self, state, dt):
-        self.parent.update(state, dt)
+        self.parent.update_rows(state, dt, self._row_tuple)
         if not self.contiguous:
             np.take(self.parent.A, self.rows, axis=0, out=self.A)
             np.take(self.parent.b, self.rows, out=self.b)

@@ -109,11 +109,18 @@ class Cartesian(Task):
         self.set_reference(self.pose(state))
 
     def update(self, state, dt):
+        self._update(state, dt, True)
+
+    def update_rows(self, state, dt, rows):
+        # position rows only (a SubTask of x, y, z): no rotation error
+        self._update(state, dt, bool(rows) and max(rows) >= 3)
+
+    def _update(self, state, dt, orientation: bool):
         Ja = state.jacobian(self.fid)
         oMa = state.placement(self.fid)
         if self.bid is None:
             np.copyto(self.A, Ja)
-            p, R = oMa.translation, oMa.rotation
+            p, R = oMa.translation, None  # R is read below where needed (pinocchio copies it out)
         else:
             Jb = state.jacobian(self.bid)
             oMb = state.placement(self.bid)
@@ -127,15 +134,16 @@ class Cartesian(Task):
             np.dot(Rbt, tmp, out=self.A[3:])
             p, R = Rbt @ dp, Rbt @ oMa.rotation
         if self.reference is None:
-            self.reference = pin.SE3(R.copy(), p.copy())
+            self.reference = pin.SE3(oMa.rotation if R is None else R, p)  # (SE3 copies them)
         ref = self.reference
         if ref is not self._ref_seen:  # cache the reference's arrays (pinocchio returns copies on access)
             self._ref_seen, self._p_ref, self._RrefT = ref, ref.translation, ref.rotation.T.copy()
         np.subtract(p, self._p_ref, out=self._e_lin)
-        np.dot(R, self._RrefT, out=self._Rerr)
-        np.copyto(self._e_ang, pin.log3(self._Rerr))
+        if orientation:
+            np.dot(oMa.rotation if R is None else R, self._RrefT, out=self._Rerr)
+            np.copyto(self._e_ang, pin.log3(self._Rerr))
         np.multiply(self.error, -self.gain / dt, out=self.b)
-        if self.orientation_gain != 1.0:
+        if orientation and self.orientation_gain != 1.0:
             self._b_ang *= self.orientation_gain
         if self._feedforward:
             self.b += self.velocity
