@@ -184,6 +184,20 @@ class _Level:
         self.res = np.zeros(r)
         self._Abar_rows = [Abar[sl] for sl in self.slices]  # each task's rows (views)
         self._bbar_rows = [bbar[sl] for sl in self.slices]
+        # tasks whose A never changes (identity posture, minimum effort): their rows of Abar are written again
+        # only when their weight changes, and H keeps their part (with mu I) from one tick to the next
+        self._constant = [t.constant_A for t, _ in entries]
+        self._A_weights = [None] * len(entries)  # the weight each task's rows of Abar were written with
+        self._varying = []  # row slices of the other tasks, consecutive ones merged
+        for sl, constant in zip(self.slices, self._constant):
+            if constant:
+                continue
+            if self._varying and self._varying[-1].stop == sl.start:
+                self._varying[-1] = slice(self._varying[-1].start, sl.stop)
+            else:
+                self._varying.append(sl)
+        self._H_constant = np.zeros((nv, nv)) if any(self._constant) else None
+        self._H_constant_mu = None  # the mu _H_constant was made with (None: to be made)
         self.backend = None  # created at the first cascade solve (never, if the "daqp" hierarchy solves the stack)
         self.fallback = None
         # H = Abar^T Abar, but from A^T A directly for the tasks that know it (the M-weighted posture: M; the
@@ -196,15 +210,45 @@ class _Level:
     def weighted_rows(self) -> None:
         """Abar = [sqrt(w_k) A_k], bbar = [sqrt(w_k) b_k] from the tasks' A, b (the weights are read every
         tick: set_weight changes them at run time)."""
-        for (t, entry), A_k, b_k in zip(self.entries, self._Abar_rows, self._bbar_rows):
+        for k, ((t, entry), A_k, b_k) in enumerate(zip(self.entries, self._Abar_rows, self._bbar_rows)):
             w = entry[1]
+            write_A = not self._constant[k] or self._A_weights[k] != w
+            if write_A and self._constant[k]:
+                self._A_weights[k] = w
+                self._H_constant_mu = None
             if w == 1.0:
-                np.copyto(A_k, t.A)
+                if write_A:
+                    np.copyto(A_k, t.A)
                 np.copyto(b_k, t.b)
             else:
                 sw = math.sqrt(w)
-                np.multiply(t.A, sw, out=A_k)
+                if write_A:
+                    np.multiply(t.A, sw, out=A_k)
                 np.multiply(t.b, sw, out=b_k)
+
+    def hessian(self, mu: float) -> None:
+        """H = Abar^T Abar + mu I (after weighted_rows): the rows of the tasks whose A changes every tick, plus
+        the part of the others and mu I, remade only when one of their weights or mu changed."""
+        if self._H_constant is None:
+            np.dot(self.Abar.T, self.Abar, out=self.H)
+            self.H_diag += mu
+            return
+        if self._H_constant_mu != mu:
+            Hc = self._H_constant
+            Hc.fill(0.0)
+            for sl, constant in zip(self.slices, self._constant):
+                if constant:
+                    Hc += self.Abar[sl].T @ self.Abar[sl]
+            Hc[np.diag_indices_from(Hc)] += mu
+            self._H_constant_mu = mu
+        if self._varying:
+            rows = self.Abar[self._varying[0]]
+            np.dot(rows.T, rows, out=self.H)
+            for sl in self._varying[1:]:
+                self.H += self.Abar[sl].T @ self.Abar[sl]
+            self.H += self._H_constant
+        else:
+            np.copyto(self.H, self._H_constant)
 
     def violation(self, x) -> float:
         """Largest violation of the bounds, contacts, generic rows and bands at x (nan if x is not finite)."""
@@ -524,7 +568,9 @@ class HierarchicalSolver:
         """H, g of a level and its copy of the contacts and generic rows (the back-ends' one-level layout)."""
         nv, n_eq, n_gen = self.nv, self.n_eq, self.n_gen
         if lv.gram_rows is None:
-            np.dot(lv.Abar.T, lv.Abar, out=lv.H)
+            lv.hessian(self.settings.regularization)
+            if self.damping:  # (added on top: it changes every tick while it decays)
+                lv.H_diag += self.damping
         else:  # tasks whose A^T A is known (M, I) add it directly; the others through their rows
             lv.H.fill(0.0)
             for t, entry in lv.entries:
@@ -533,7 +579,7 @@ class HierarchicalSolver:
                     lv.H += entry[1] * G
             for sl in lv.gram_rows:
                 lv.H += lv.Abar[sl].T @ lv.Abar[sl]
-        lv.H_diag += self.settings.regularization + self.damping
+            lv.H_diag += self.settings.regularization + self.damping
         np.dot(lv.Abar.T, lv.bbar, out=lv.g)
         np.negative(lv.g, out=lv.g)
         if n_eq and not lv.shares_rows:

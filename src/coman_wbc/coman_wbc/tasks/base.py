@@ -26,6 +26,7 @@ class Task:
     axes: tuple[str, ...] = ()
     kind = "task"
     full_rank = False  # A has rank nv whatever the state (then the levels below are determined)
+    constant_A = False  # A is set once at bind and never changes (the solver then copies it only once)
 
     def gram(self, state):
         """A^T A if the task knows it without the product (M for the M-weighted posture, I), else None."""
@@ -159,6 +160,10 @@ class SubTask(Task):
             name = f"{parent.name}[{labels}]"
         super().__init__(name, 0 if self.rows is None else len(self.rows), gain=parent.gain,
                          weight=parent.weight if weight is None else weight)
+
+    @property
+    def constant_A(self):
+        return self.parent.constant_A
 
     @property
     def gain(self):

@@ -24,6 +24,7 @@ from .base import Task
 class MinimumEffort(Task):
     kind = "min_effort"
     full_rank = True
+    constant_A = True  # A = I
 
     def __init__(self, name: str = "min_effort", gain: float = 1.0, weight: float = 1.0,
                  weights="effort_limits", gradient: str = "analytic", step: float = 1e-6):

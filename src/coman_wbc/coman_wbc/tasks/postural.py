@@ -81,6 +81,10 @@ class Postural(Task):
                 raise ValueError(f"expected {m.n_joints} joint positions in the project's order")
             self.reference[m.idx_v - BASE_NV] = joints
 
+    @property
+    def constant_A(self):
+        return self.weighting == "identity"  # A = I
+
     def gram(self, state):
         return state.M if self.weighting == "mass" else self._eye
 
