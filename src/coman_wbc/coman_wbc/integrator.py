@@ -18,5 +18,5 @@ def integrate(model, q: np.ndarray, qdot: np.ndarray, dt: float, out: np.ndarray
         np.minimum(joints, model.upper, out=joints)
     if out is None:
         return qn
-    np.copyto(out, qn)
+    out[...] = qn
     return out

@@ -191,7 +191,7 @@ class RobotModel:
     def update(self, q: np.ndarray) -> RobotState:
         """Compute the tick's model quantities at q (pinocchio order) into `self.state` and return it."""
         m, d, s = self.model, self.data, self.state
-        np.copyto(s.q, q)
+        s.q[...] = q
         pin.computeJointJacobians(m, d, s.q)  # runs the forward kinematics too
         for fid in self._frames:  # the registered frames only (the model has 129)
             s.placements[fid] = pin.updateFramePlacement(m, d, fid)

@@ -42,7 +42,9 @@ is not solved (status "determined"): qdot is already fixed up to the band.
 
 No allocation per tick where avoidable: every level's Abar, bbar, H, g, bounds and constraint rows are
 preallocated per structure (the set of active tasks and the row counts of the constraints) and the QPs are
-re-created only when that structure changes.
+re-created only when that structure changes. Per tick the cost is mostly numpy's per-call overhead on these
+small arrays (a few microseconds each), so the tick makes as few calls as it can: views are made once, and
+copies in place are written `a[...] = b` (np.copyto runs numpy's Python-level dispatcher first: ~40 % more).
 """
 from __future__ import annotations
 
@@ -218,8 +220,8 @@ class _Level:
                 self._H_constant_mu = None
             if w == 1.0:
                 if write_A:
-                    np.copyto(A_k, t.A)
-                np.copyto(b_k, t.b)
+                    A_k[...] = t.A
+                b_k[...] = t.b
             else:
                 sw = math.sqrt(w)
                 if write_A:
@@ -252,7 +254,7 @@ class _Level:
 
     def violation(self, x) -> float:
         """Largest violation of the bounds, contacts, generic rows and bands at x (nan if x is not finite)."""
-        np.copyto(self._y_x, x)
+        self._y_x[...] = x
         np.dot(self.G, x, out=self._y_rows)
         np.subtract(self.lo, self._y, out=self._below)
         np.subtract(self._y, self.hi, out=self._above)
@@ -472,7 +474,7 @@ class HierarchicalSolver:
             t.update(state, dt)
         for c, E, e in self._equality_rows:
             c.update(state, dt, E, e)
-        np.copyto(self.e_hi, self.e)
+        self.e_hi[...] = self.e
         for c, C, lower, upper in self._inequality_rows:
             c.update(state, dt, C, lower, upper)
         if levels:
@@ -635,7 +637,7 @@ class HierarchicalSolver:
             else:
                 failed, aborted = lv, True
                 continue
-            np.copyto(lv.x, x)
+            lv.x[...] = x
             # x is verified against this level's bounds; the final check is needed only if a level below
             # changes nothing (determined, failed and kept) and has other bounds
             self._verified = lv is last and res.ok

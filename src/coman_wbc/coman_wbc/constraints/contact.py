@@ -62,7 +62,7 @@ class Contact(EqualityConstraint):
     def update(self, state, dt, E, e):
         rows = self._rows(E, e)
         for (E_k, _, _), fid in zip(rows, self._ids):
-            np.copyto(E_k, state.jacobian(fid))
+            E_k[...] = state.jacobian(fid)
         if self.gain <= 0.0:
             e[:] = 0.0
             return
@@ -74,7 +74,7 @@ class Contact(EqualityConstraint):
                 ref = self._placements[name] = (oMf.translation.copy(), oMf.rotation.T.copy())
             np.subtract(oMf.translation, ref[0], out=e_lin)
             np.dot(oMf.rotation, ref[1], out=R_err)
-            np.copyto(e_ang, pin.log3(R_err))
+            e_ang[...] = pin.log3(R_err)
         e *= -self.gain / dt
         # the caps, per 3-vector [linear, angular] of every foot; rarely active. The norms of a few 3-vectors
         # on Python floats cost less than the numpy calls that would compute them

@@ -119,7 +119,7 @@ class Cartesian(Task):
         Ja = state.jacobian(self.fid)
         oMa = state.placement(self.fid)
         if self.bid is None:
-            np.copyto(self.A, Ja)
+            self.A[...] = Ja
             p, R = oMa.translation, None  # R is read below where needed (pinocchio copies it out)
         else:
             Jb = state.jacobian(self.bid)
@@ -141,7 +141,7 @@ class Cartesian(Task):
         np.subtract(p, self._p_ref, out=self._e_lin)
         if orientation:
             np.dot(oMa.rotation if R is None else R, self._RrefT, out=self._Rerr)
-            np.copyto(self._e_ang, pin.log3(self._Rerr))
+            self._e_ang[...] = pin.log3(self._Rerr)
         np.multiply(self.error, -self.gain / dt, out=self.b)
         if orientation and self.orientation_gain != 1.0:
             self._b_ang *= self.orientation_gain

@@ -33,7 +33,7 @@ class CoM(Task):
     def update(self, state, dt):
         if self.reference is None:
             self.reference = state.com.copy()
-        np.copyto(self.A, state.J_com)
+        self.A[...] = state.J_com
         np.subtract(state.com, self.reference, out=self.error)
         np.multiply(self.error, -self.gain / dt, out=self.b)
         if self._feedforward:
