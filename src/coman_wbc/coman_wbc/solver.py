@@ -43,7 +43,7 @@ is not solved (status "determined"): qdot is already fixed up to the band.
 No allocation per tick where avoidable: every level's Abar, bbar, H, g, bounds and constraint rows are
 preallocated per structure (the set of active tasks and the row counts of the constraints) and the QPs are
 re-created only when that structure changes. Per tick the cost is mostly numpy's per-call overhead on these
-small arrays (a few microseconds each), so the tick makes as few calls as it can: views are made once, and
+small arrays (about a microsecond each), so the tick makes as few calls as it can: views are made once, and
 copies in place are written `a[...] = b` (np.copyto runs numpy's Python-level dispatcher first: ~40 % more).
 """
 from __future__ import annotations

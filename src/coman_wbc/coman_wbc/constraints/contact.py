@@ -76,9 +76,12 @@ class Contact(EqualityConstraint):
             np.dot(oMf.rotation, ref[1], out=R_err)
             e_ang[...] = pin.log3(R_err)
         e *= -self.gain / dt
-        # the caps, per 3-vector [linear, angular] of every foot; rarely active. The norms of a few 3-vectors
-        # on Python floats cost less than the numpy calls that would compute them
+        # the caps, per 3-vector [linear, angular] of every foot; rarely active: none can be when the whole of e
+        # is shorter than the smaller cap, else the norms of the few 3-vectors on Python floats (cheaper than
+        # the numpy calls that would compute them)
         caps = (self.max_linear_step / dt, self.max_angular_step / dt)
+        if np.dot(e, e) <= min(caps) ** 2:
+            return
         values = iter(e.tolist())
         for k, (x, y, z) in enumerate(zip(values, values, values)):
             norm = math.sqrt(x * x + y * y + z * z)

@@ -38,12 +38,13 @@ class JointLimits(BoundConstraint):
         self._limits = np.stack([model.lower, model.upper])
         self._bounds = np.zeros_like(self._limits)
         self._lo, self._hi = self._bounds
+        self._zeros = np.zeros(model.n_joints)  # (an array: numpy converts a scalar argument at every call)
 
     def apply(self, state, dt, level, n_levels, lb, ub):
         np.subtract(self._limits, state.q[BASE_NQ:], out=self._bounds)
         self._bounds *= self.gain / dt
-        np.minimum(self._lo, 0.0, out=self._lo)
-        np.maximum(self._hi, 0.0, out=self._hi)
+        np.minimum(self._lo, self._zeros, out=self._lo)
+        np.maximum(self._hi, self._zeros, out=self._hi)
         lb_joints, ub_joints = lb[BASE_NV:], ub[BASE_NV:]
         np.maximum(lb_joints, self._lo, out=lb_joints)
         np.minimum(ub_joints, self._hi, out=ub_joints)
