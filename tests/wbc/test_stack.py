@@ -11,7 +11,7 @@ import pytest
 
 import coman_wbc
 from coman_wbc import (Cartesian, CoM, Contact, HierarchicalSolver, JointLimits, MinimumEffort, Postural,
-                       RobotModel, Stack, VelocityLimits, WholeBodyIK, integrate, load_stack)
+                       RobotModel, Stack, SubTask, VelocityLimits, WholeBodyIK, integrate, load_stack)
 from conftest import near_home
 
 PKG = Path(coman_wbc.__file__).resolve().parent
@@ -166,6 +166,27 @@ def test_hessian_from_known_gram_matrices_equals_the_rows_product(model):
     assert lv.gram_rows == []
     mu = ik.settings.regularization
     np.testing.assert_allclose(lv.H - mu * np.eye(ik.model.nv), lv.Abar.T @ lv.Abar, atol=1e-10)
+
+
+def test_hessian_keeps_the_part_of_constant_tasks_until_a_weight_changes(model):
+    """The identity posture's rows (A = I) and their part of H are written once and again only when their
+    weight or mu changes: H stays Abar^T Abar + mu I through set_weight and a new regularisation."""
+    r_wrist = SubTask(Cartesian("r_wrist", "r_wrist", gain=0.1), ["x", "y", "z"], name="r_wrist")
+    post = SubTask(Postural(gain=0.01, weighting="identity"), np.arange(6, model.nv), name="postural")
+    stack = Stack([r_wrist + 1e-4 * post]) << Contact(["l_sole", "r_sole"]) << JointLimits() << VelocityLimits()
+    ik = WholeBodyIK(stack, RobotModel(model.model))
+    ik.set_reference("r_wrist", ik.pose("r_wrist").translation + [0.05, 0.0, 0.02])
+    for change in (None, lambda: ik.set_weight(post.name, 0.3), lambda: setattr(ik.settings, "regularization",
+                                                                                 1e-3)):
+        if change is not None:
+            change()
+        ik.tick(None, 1e-2)
+        assert ik.status.ok
+        lv = ik.solver.levels[0]
+        mu = ik.settings.regularization
+        np.testing.assert_allclose(lv.H, lv.Abar.T @ lv.Abar + mu * np.eye(ik.model.nv), rtol=0, atol=1e-12)
+        w = ik.weight(post.name)
+        np.testing.assert_allclose(lv.Abar[3:], np.sqrt(w) * np.eye(ik.model.nv)[6:])
 
 
 def test_swing_foot_changes_side(model):

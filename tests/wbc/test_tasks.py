@@ -5,7 +5,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from coman_wbc import Cartesian, CoM, MinimumEffort, Postural, RobotModel
+from coman_wbc import Cartesian, CoM, Contact, MinimumEffort, Postural, RobotModel
 from conftest import random_configuration
 
 EPS = 1e-6
@@ -95,6 +95,54 @@ def test_subtask_selects_rows(model):
     assert com[:2].dim == 2 and com[[2]].dim == 1
     with pytest.raises(KeyError):
         com["rx"]
+
+
+def test_position_rows_of_a_cartesian_task_skip_nothing_they_need(model):
+    """A SubTask of the position rows lets its parent skip the rotation error: its A, b and error are still
+    the full task's first three rows."""
+    full, part = Cartesian("full", "r_wrist", gain=0.4), Cartesian("part", "r_wrist", gain=0.4)
+    position = part["x", "y", "z"]
+    m = _bound(model, full, position)
+    state = m.update(random_configuration(m, np.random.default_rng(5)))
+    target = pin.SE3(pin.exp3(np.array([0.1, -0.2, 0.3])), np.array([0.3, -0.2, 0.6]))
+    full.set_reference(target, velocity=np.arange(6.0))
+    part.set_reference(target, velocity=np.arange(6.0))
+    full.update(state, 1e-3)
+    position.update(state, 1e-3)
+    np.testing.assert_array_equal(position.A, full.A[:3])
+    np.testing.assert_array_equal(position.b, full.b[:3])
+    np.testing.assert_array_equal(position.error, full.error[:3])
+
+
+def test_unregistered_frames_are_refused(model):
+    m = RobotModel(model.model)
+    state = m.update(m.home_configuration())
+    with pytest.raises(KeyError, match="not registered"):
+        state.placement(m.frame_id("r_wrist"))
+    with pytest.raises(KeyError, match="not registered"):
+        state.jacobian(m.frame_id("r_wrist"))
+
+
+def test_contact_correction_is_capped_per_tick(model):
+    """The drift correction of every foot is capped per 3-vector at max_step / dt; below the caps it is
+    -(gain/dt) [p - p_c; log3(R R_c^T)]."""
+    m = RobotModel(model.model)
+    contact = Contact(["l_sole", "r_sole"]).bind(m)
+    q = m.home_configuration()
+    m.update(q)
+    E, e = np.zeros((12, m.nv)), np.zeros(12)
+    contact.update(m.state, 1e-2, E, e)  # anchors the feet where they are
+    np.testing.assert_array_equal(e, 0.0)
+    for shift, capped in ((1e-4, False), (5e-3, True)):
+        q1 = q.copy()
+        q1[0] += shift  # the base (and both feet) moved along x
+        state = m.update(q1)
+        contact.update(state, 1e-2, E, e)
+        lin = e.reshape(4, 3)[0::2]
+        expected = np.linalg.norm(lin, axis=1) if not capped else contact.max_linear_step / 1e-2
+        np.testing.assert_allclose(np.linalg.norm(lin, axis=1), expected)
+        np.testing.assert_allclose(lin[:, 0], -min(shift, contact.max_linear_step) / 1e-2, rtol=1e-9)
+        np.testing.assert_allclose(E[:6], state.jacobian(m.frame_id("l_sole")))
 
 
 def test_postural_mass_weighting_is_kinetic_energy(model):
