@@ -230,7 +230,8 @@ class _Level:
 
     def hessian(self, mu: float) -> None:
         """H = Abar^T Abar + mu I (after weighted_rows): the rows of the tasks whose A changes every tick, plus
-        the part of the others and mu I, remade only when one of their weights or mu changed."""
+        the part of the others and mu I, remade only when one of their weights or mu changed (mu includes the
+        chatter damping: remade every tick while that decays)."""
         if self._H_constant is None:
             np.dot(self.Abar.T, self.Abar, out=self.H)
             self.H_diag += mu
@@ -570,9 +571,7 @@ class HierarchicalSolver:
         """H, g of a level and its copy of the contacts and generic rows (the back-ends' one-level layout)."""
         nv, n_eq, n_gen = self.nv, self.n_eq, self.n_gen
         if lv.gram_rows is None:
-            lv.hessian(self.settings.regularization)
-            if self.damping:  # (added on top: it changes every tick while it decays)
-                lv.H_diag += self.damping
+            lv.hessian(self.settings.regularization + self.damping)
         else:  # tasks whose A^T A is known (M, I) add it directly; the others through their rows
             lv.H.fill(0.0)
             for t, entry in lv.entries:
