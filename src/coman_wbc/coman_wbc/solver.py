@@ -290,6 +290,7 @@ class HierarchicalSolver:
         self._revision = -1
         self.qdot = np.zeros(self.nv)
         self._qdot_before = np.zeros(self.nv)  # the solution before self.qdot (the chatter test)
+        self._speed2_before = 0.0  # its squared norm (last tick's ||qdot||^2: not computed twice)
         self.damping = 0.0  # the chatter damping, added to mu
         self.status = CycleStatus()
         self.rebuilds = 0
@@ -357,6 +358,7 @@ class HierarchicalSolver:
         self.damping = 0.0
         self.qdot[:] = 0.0
         self._qdot_before[:] = 0.0
+        self._speed2_before = 0.0
         for lv in self.levels:
             if lv.backend is not None:
                 lv.backend.reset()
@@ -523,16 +525,17 @@ class HierarchicalSolver:
         """The chatter damping of this tick, from the last two solutions (module doc)."""
         s = self.settings
         last, before = self.qdot, self._qdot_before
-        n_last, n_before = float(last @ last), float(before @ before)
+        n_last, n_before = float(np.dot(last, last)), self._speed2_before
         turned_back = (n_last > CHATTER_MIN_SPEED2 and n_before > CHATTER_MIN_SPEED2
-                       and float(last @ before) < -0.5 * math.sqrt(n_last * n_before))
+                       and float(np.dot(last, before)) < -0.5 * math.sqrt(n_last * n_before))
         if turned_back and s.chatter_damping > 0.0:
             self.damping = min(max(2.0 * self.damping, s.chatter_damping), s.chatter_damping_max)
         elif self.damping > 0.0:
             self.damping *= math.exp(-dt / s.chatter_damping_decay_s)
             if self.damping < CHATTER_OFF * s.chatter_damping:
                 self.damping = 0.0  # (and the one-call hierarchy is back)
-        np.copyto(before, last)
+        before[...] = last
+        self._speed2_before = n_last
 
     # ------------------------------------------------------------------ the "daqp" hierarchy: one call
     def _solve_daqp_hierarchy(self, x, status):
