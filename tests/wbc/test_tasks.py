@@ -100,9 +100,10 @@ def test_subtask_selects_rows(model):
 def test_position_rows_of_a_cartesian_task_skip_nothing_they_need(model):
     """A SubTask of the position rows lets its parent skip the rotation error: its A, b and error are still
     the full task's first three rows."""
-    full, part = Cartesian("full", "r_wrist", gain=0.4), Cartesian("part", "r_wrist", gain=0.4)
-    position = part["x", "y", "z"]
-    m = _bound(model, full, position)
+    full = Cartesian("full", "r_wrist", gain=0.4, orientation_gain=0.5)
+    part = Cartesian("part", "r_wrist", gain=0.4, orientation_gain=0.5)
+    position, position_of_full = part["x", "y", "z"], full["x", "y", "z"]
+    m = _bound(model, full, position, position_of_full)
     state = m.update(random_configuration(m, np.random.default_rng(5)))
     target = pin.SE3(pin.exp3(np.array([0.1, -0.2, 0.3])), np.array([0.3, -0.2, 0.6]))
     full.set_reference(target, velocity=np.arange(6.0))
@@ -112,6 +113,11 @@ def test_position_rows_of_a_cartesian_task_skip_nothing_they_need(model):
     np.testing.assert_array_equal(position.A, full.A[:3])
     np.testing.assert_array_equal(position.b, full.b[:3])
     np.testing.assert_array_equal(position.error, full.error[:3])
+    # a task stacked whole and through its position rows too: the rows update leaves its orientation rows
+    b, error = full.b.copy(), full.error.copy()
+    position_of_full.update(state, 1e-3)
+    np.testing.assert_array_equal(full.b, b)
+    np.testing.assert_array_equal(full.error, error)
 
 
 def test_unregistered_frames_are_refused(model):

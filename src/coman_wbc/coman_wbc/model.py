@@ -2,9 +2,10 @@
 
 `RobotModel` wraps the floating-base pinocchio model of `coman_description` (free-flyer, armature) and keeps
 the one mapping between the project's joint order (`load_description().joint_names`) and pinocchio's q / v
-(`model_joint_index`). `RobotModel.update(q)` computes, once per tick and into preallocated storage, what the
-stack registered as needed (`require`) and returns the `RobotState` that is then passed explicitly to every
-task and constraint: no task asks the model anything on its own, so the update order cannot matter.
+(`model_joint_index`). `RobotModel.update(q)` computes, once per tick, what the stack registered as needed
+(`require`: the placements and Jacobians of those frames only, the CoM from the same kinematics pass) and
+returns the `RobotState` that is then passed explicitly to every task and constraint: no task asks the model
+anything on its own, so the update order cannot matter.
 
 Conventions
 - q (nq = 36) and v / qdot (nv = 35) are pinocchio's: q = [base xyz, base quaternion xyzw, joints], v = [base

@@ -44,7 +44,8 @@ No allocation per tick where avoidable: every level's Abar, bbar, H, g, bounds a
 preallocated per structure (the set of active tasks and the row counts of the constraints) and the QPs are
 re-created only when that structure changes. Per tick the cost is mostly numpy's per-call overhead on these
 small arrays (about a microsecond each), so the tick makes as few calls as it can: views are made once, and
-copies in place are written `a[...] = b` (np.copyto runs numpy's Python-level dispatcher first: ~40 % more).
+the common path's copies are written `a[...] = b` (np.copyto runs numpy's Python-level dispatcher first: ~40 %
+more per call).
 """
 from __future__ import annotations
 

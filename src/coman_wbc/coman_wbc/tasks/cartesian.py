@@ -63,9 +63,11 @@ class Cartesian(Task):
         self.fid = ids[0]
         self.bid = ids[1] if self.base else None
         self._tmp = np.zeros((3, model.nv))
-        # the error's and b's position and orientation rows, as views (made once: slicing costs every tick)
+        # the position and orientation rows of error, b and the feedforward, as views (made once: slicing costs
+        # every tick)
         self._e_lin, self._e_ang = self.error[:3], self.error[3:]
-        self._b_ang = self.b[3:]
+        self._b_lin, self._b_ang = self.b[:3], self.b[3:]
+        self._velocity_lin = self.velocity[:3]
 
     def set_frame(self, frame: str) -> None:
         """Track another frame (e.g. the swing foot changing sides). The reference is dropped: the task holds
@@ -112,7 +114,8 @@ class Cartesian(Task):
         self._update(state, dt, True)
 
     def update_rows(self, state, dt, rows):
-        # position rows only (a SubTask of x, y, z): no rotation error
+        # position rows only (a SubTask of x, y, z): no rotation error, and the orientation rows of error and b
+        # are left as they are
         self._update(state, dt, bool(rows) and max(rows) >= 3)
 
     def _update(self, state, dt, orientation: bool):
@@ -139,11 +142,15 @@ class Cartesian(Task):
         if ref is not self._ref_seen:  # cache the reference's arrays (pinocchio returns copies on access)
             self._ref_seen, self._p_ref, self._RrefT = ref, ref.translation, ref.rotation.T.copy()
         np.subtract(p, self._p_ref, out=self._e_lin)
-        if orientation:
-            np.dot(oMa.rotation if R is None else R, self._RrefT, out=self._Rerr)
-            self._e_ang[...] = pin.log3(self._Rerr)
+        if not orientation:
+            np.multiply(self._e_lin, -self.gain / dt, out=self._b_lin)
+            if self._feedforward:
+                self._b_lin += self._velocity_lin
+            return
+        np.dot(oMa.rotation if R is None else R, self._RrefT, out=self._Rerr)
+        self._e_ang[...] = pin.log3(self._Rerr)
         np.multiply(self.error, -self.gain / dt, out=self.b)
-        if orientation and self.orientation_gain != 1.0:
+        if self.orientation_gain != 1.0:
             self._b_ang *= self.orientation_gain
         if self._feedforward:
             self.b += self.velocity
