@@ -42,7 +42,10 @@ is not solved (status "determined"): qdot is already fixed up to the band.
 
 No allocation per tick where avoidable: every level's Abar, bbar, H, g, bounds and constraint rows are
 preallocated per structure (the set of active tasks and the row counts of the constraints) and the QPs are
-re-created only when that structure changes.
+re-created only when that structure changes. Per tick the cost is mostly numpy's per-call overhead on these
+small arrays (about a microsecond each), so the tick makes as few calls as it can: views are made once, and
+the common path's copies are written `a[...] = b` (np.copyto runs numpy's Python-level dispatcher first: ~40 %
+more per call).
 """
 from __future__ import annotations
 
@@ -132,14 +135,22 @@ class _Frames:
 
 
 def _norm(v) -> float:
-    return math.sqrt(v @ v)
+    return math.sqrt(np.dot(v, v))
+
+
+def _clip(x, lower, upper, out):
+    """np.clip(x, lower, upper, out=out) without its Python wrappers (which cost more than the two calls)."""
+    np.maximum(x, lower, out=out)
+    np.minimum(out, upper, out=out)
 
 
 class _Level:
     """Preallocated data of one level for one structure, in the back-ends' layout:
-    G = [E; C_generic; C_band] (rows), lo = [lb; e; cl], hi = [ub; e; cu]; lb, ub, E, C, ... are views."""
+    G = [E; C_generic; C_band] (rows), lo = [lb; e; cl], hi = [ub; e; cu]; lb, ub, E, C, ... are views.
+    The first level has no band rows: its G, lo, hi are given (`rows_lo_hi`, the prefixes of the solver's
+    stacked arrays, which the constraints fill), so nothing is copied for it."""
 
-    def __init__(self, index, entries, nv, n_eq, n_gen, n_band, settings, Abar, bbar):
+    def __init__(self, index, entries, nv, n_eq, n_gen, n_band, settings, Abar, bbar, rows_lo_hi=None):
         self.index = index
         self.entries = entries  # [(task, entry)] entry = [task, weight] of the Stack (weight read each tick)
         self.names = tuple(t.name for t, _ in entries)
@@ -157,17 +168,39 @@ class _Level:
         self.n_eq = n_eq
         self.n_in = n_gen + n_band
         rows = n_eq + self.n_in
-        self.G = np.zeros((rows, nv))
-        self.lo = np.zeros(nv + rows)
-        self.hi = np.zeros(nv + rows)
+        self.shares_rows = rows_lo_hi is not None
+        if self.shares_rows:
+            self.G, self.lo, self.hi = rows_lo_hi
+        else:
+            self.G = np.zeros((rows, nv))
+            self.lo = np.zeros(nv + rows)
+            self.hi = np.zeros(nv + rows)
         self.lb, self.ub = self.lo[:nv], self.hi[:nv]
         self.band = slice(n_eq + n_gen, rows)            # rows of G
         self.band_b = slice(nv + n_eq + n_gen, nv + rows)  # entries of lo / hi
-        self._y = np.zeros(nv + rows)
-        self._t = np.zeros(nv + rows)
+        self._y = np.zeros(nv + rows)  # [x; G x]
+        self._y_x, self._y_rows = self._y[:nv], self._y[nv:]
+        self._t = np.zeros(2 * (nv + rows))  # [lo - y; y - hi]
+        self._below, self._above = self._t[:nv + rows], self._t[nv + rows:]
         self.x = np.zeros(nv)
         self.c = np.zeros(r)  # Abar x*
         self.res = np.zeros(r)
+        self._Abar_rows = [Abar[sl] for sl in self.slices]  # each task's rows (views)
+        self._bbar_rows = [bbar[sl] for sl in self.slices]
+        # tasks whose A never changes (identity posture, minimum effort): their rows of Abar are written again
+        # only when their weight changes, and H keeps their part (with mu I) from one tick to the next
+        self._constant = [t.constant_A for t, _ in entries]
+        self._A_weights = [None] * len(entries)  # the weight each task's rows of Abar were written with
+        self._varying = []  # row slices of the other tasks, consecutive ones merged
+        for sl, constant in zip(self.slices, self._constant):
+            if constant:
+                continue
+            if self._varying and self._varying[-1].stop == sl.start:
+                self._varying[-1] = slice(self._varying[-1].start, sl.stop)
+            else:
+                self._varying.append(sl)
+        self._H_constant = np.zeros((nv, nv)) if any(self._constant) else None
+        self._H_constant_mu = None  # the mu _H_constant was made with (None: to be made)
         self.backend = None  # created at the first cascade solve (never, if the "daqp" hierarchy solves the stack)
         self.fallback = None
         # H = Abar^T Abar, but from A^T A directly for the tasks that know it (the M-weighted posture: M; the
@@ -177,15 +210,58 @@ class _Level:
         if any(known) and sum(t.dim for (t, _), k in zip(entries, known) if k) > nv:
             self.gram_rows = [sl for sl, k in zip(self.slices, known) if not k]
 
+    def weighted_rows(self) -> None:
+        """Abar = [sqrt(w_k) A_k], bbar = [sqrt(w_k) b_k] from the tasks' A, b (the weights are read every
+        tick: set_weight changes them at run time)."""
+        for k, ((t, entry), A_k, b_k) in enumerate(zip(self.entries, self._Abar_rows, self._bbar_rows)):
+            w = entry[1]
+            write_A = not self._constant[k] or self._A_weights[k] != w
+            if write_A and self._constant[k]:
+                self._A_weights[k] = w
+                self._H_constant_mu = None
+            if w == 1.0:
+                if write_A:
+                    A_k[...] = t.A
+                b_k[...] = t.b
+            else:
+                sw = math.sqrt(w)
+                if write_A:
+                    np.multiply(t.A, sw, out=A_k)
+                np.multiply(t.b, sw, out=b_k)
+
+    def hessian(self, mu: float) -> None:
+        """H = Abar^T Abar + mu I (after weighted_rows): the rows of the tasks whose A changes every tick, plus
+        the part of the others and mu I, remade only when one of their weights or mu changed (mu includes the
+        chatter damping: remade every tick while that decays)."""
+        if self._H_constant is None:
+            np.dot(self.Abar.T, self.Abar, out=self.H)
+            self.H_diag += mu
+            return
+        if self._H_constant_mu != mu:
+            Hc = self._H_constant
+            Hc.fill(0.0)
+            for sl, constant in zip(self.slices, self._constant):
+                if constant:
+                    Hc += self.Abar[sl].T @ self.Abar[sl]
+            Hc[np.diag_indices_from(Hc)] += mu
+            self._H_constant_mu = mu
+        if self._varying:
+            rows = self.Abar[self._varying[0]]
+            np.dot(rows.T, rows, out=self.H)
+            for sl in self._varying[1:]:
+                self.H += self.Abar[sl].T @ self.Abar[sl]
+            self.H += self._H_constant
+        else:
+            np.copyto(self.H, self._H_constant)
+
     def violation(self, x) -> float:
-        """Largest violation of the bounds, contacts, generic rows and bands at x."""
-        y, t, nv = self._y, self._t, len(x)
-        y[:nv] = x
-        np.dot(self.G, x, out=y[nv:])
-        np.subtract(self.lo, y, out=t)
-        v = t.max()
-        np.subtract(y, self.hi, out=t)
-        return max(v, t.max(), 0.0)
+        """Largest violation of the bounds, contacts, generic rows and bands at x (nan if x is not finite)."""
+        self._y_x[...] = x
+        np.dot(self.G, x, out=self._y_rows)
+        np.subtract(self.lo, self._y, out=self._below)
+        np.subtract(self._y, self.hi, out=self._above)
+        v = float(np.maximum.reduce(self._t))  # (propagates nan)
+        return math.nan if math.isnan(v) else max(v, 0.0)
 
 
 class HierarchicalSolver:
@@ -213,10 +289,9 @@ class HierarchicalSolver:
                     t.anchors = _Frames(contacts)
         self._signature = None
         self._revision = -1
-        self._lb0 = np.zeros(self.nv)
-        self._ub0 = np.zeros(self.nv)
         self.qdot = np.zeros(self.nv)
         self._qdot_before = np.zeros(self.nv)  # the solution before self.qdot (the chatter test)
+        self._speed2_before = 0.0  # its squared norm (last tick's ||qdot||^2: not computed twice)
         self.damping = 0.0  # the chatter damping, added to mu
         self.status = CycleStatus()
         self.rebuilds = 0
@@ -243,15 +318,29 @@ class HierarchicalSolver:
         self.E, self.Cg = self.A_all[:n_eq], self.A_all[n_eq:n_eq + n_gen]
         self.e = self.lo_all[nv:nv + n_eq]
         self.lg, self.ug = self.lo_all[nv + n_eq:nv + n_eq + n_gen], self.hi_all[nv + n_eq:nv + n_eq + n_gen]
+        self.e_hi = self.hi_all[nv:nv + n_eq]  # = e (contacts are lo = hi rows)
         self._tasks_lo = self.lo_all[nv + n_eq + n_gen:]
         self._tasks_hi = self.hi_all[nv + n_eq + n_gen:]
         self._check = np.zeros(nv)
         self._check_rows = np.zeros(n_eq + n_gen)
+        # every constraint's rows, as views (made once per structure: the constraints may cache views of them)
+        self._equality_rows, self._inequality_rows = [], []
+        r = 0
+        for c, k in zip(self.equalities, sig[1]):
+            self._equality_rows.append((c, self.E[r:r + k], self.e[r:r + k]))
+            r += k
+        r = 0
+        for c, k in zip(self.inequalities, sig[2]):
+            self._inequality_rows.append((c, self.Cg[r:r + k], self.lg[r:r + k], self.ug[r:r + k]))
+            r += k
+        self._active_tasks = [t for es in entries for t, _ in es]
         self.levels = []
         n_band, r = 0, n_eq + n_gen
         break_points = [nv + r]
+        first_rows = (self.A_all[:r], self.lo_all[:nv + r], self.hi_all[:nv + r])
         for i, (es, m) in enumerate(zip(entries, sizes)):
-            level = _Level(i, es, nv, n_eq, n_gen, n_band, s, self.A_all[r:r + m], self.lo_all[nv + r:nv + r + m])
+            level = _Level(i, es, nv, n_eq, n_gen, n_band, s, self.A_all[r:r + m], self.lo_all[nv + r:nv + r + m],
+                           first_rows if i == 0 else None)
             self.levels.append(level)
             n_band += m
             r += m
@@ -270,6 +359,7 @@ class HierarchicalSolver:
         self.damping = 0.0
         self.qdot[:] = 0.0
         self._qdot_before[:] = 0.0
+        self._speed2_before = 0.0
         for lv in self.levels:
             if lv.backend is not None:
                 lv.backend.reset()
@@ -278,7 +368,7 @@ class HierarchicalSolver:
 
     # ------------------------------------------------------------------ one level, with its retries
     def _accept(self, lv, res) -> bool:
-        if res.ok and lv.violation(res.x) > self.settings.check_tolerance:
+        if res.ok and not lv.violation(res.x) <= self.settings.check_tolerance:
             res.ok = False
             res.status += ":violates_constraints"
         return res.ok
@@ -336,7 +426,8 @@ class HierarchicalSolver:
         status.damping = self.damping
         t1 = time.perf_counter()
         status.t_assembly = t1 - t0
-        x = np.zeros(self.nv)  # solution so far (qdot = 0 before any level)
+        x = self.qdot  # solution so far (qdot = 0 before any level)
+        x.fill(0.0)
         statuses = None
         self._verified = False
         if self.daqp_hierarchy is not None and self.damping > 0.0:
@@ -351,67 +442,60 @@ class HierarchicalSolver:
         t2 = time.perf_counter()
         status.t_qp = t2 - t1 - status.t_assembly_qp
         status.t_assembly += status.t_assembly_qp
-        # the result: checked against the last level's bounds, the contacts and the generic rows
-        # (unless the last level's own solve was verified at this x already)
+        # the result: checked against the last level's bounds, the contacts and the generic rows, and clipped
+        # into those bounds (the solvers meet them to their primal tolerance), unless the last level's own
+        # solve was verified and clipped at this x already
+        last = levels[-1] if levels else None
         if levels and not status.zeroed and not self._verified:
-            last = levels[-1]
             viol = self._violation(x, last.lb, last.ub)
-            if not math.isfinite(viol) or viol > self.settings.check_tolerance:
+            if not viol <= self.settings.check_tolerance:
                 status.ok = False
                 status.zeroed = True
                 status.message = f"solution violates bounds/contacts by {viol:.3g}; qdot = 0"
-                x[:] = 0.0
+                x.fill(0.0)
             else:
-                np.clip(x, last.lb, last.ub, out=x)
-        elif levels and not status.zeroed:
-            np.clip(x, levels[-1].lb, levels[-1].ub, out=x)
+                _clip(x, last.lb, last.ub, out=x)
         for lv, st in zip(levels, statuses):
             if lv.m:
                 np.dot(lv.Abar, x, out=lv.res)
                 lv.res -= lv.bbar
                 st.final_residual = _norm(lv.res)
-                if one_call or st.status in ("determined", "skipped", "not_solved"):
+                # the last level's own solve is this x when the cascade verified it (its residual was left
+                # for here)
+                if one_call or st.status in ("determined", "skipped", "not_solved") or (
+                        lv is last and self._verified):
                     st.residual = st.final_residual
         status.levels = statuses
         status.t_total = time.perf_counter() - t0
-        np.copyto(self.qdot, x)
         self.status = status
-        return self.qdot
+        return x
 
     def _assemble_rows(self, state, dt) -> None:
         """Every level's weighted rows and bounds, the contacts and the generic rows (what both hierarchies
         need); the cascade's per-level H, g come later, for the levels it solves."""
         levels, n_levels = self.levels, len(self.levels)
+        for t in self._active_tasks:
+            t.update(state, dt)
+        for c, E, e in self._equality_rows:
+            c.update(state, dt, E, e)
+        self.e_hi[...] = self.e
+        for c, C, lower, upper in self._inequality_rows:
+            c.update(state, dt, C, lower, upper)
+        if levels:
+            # the bounds of every level: the level-independent ones into the first level's, copied to the
+            # others, then each level's own
+            first = levels[0]
+            first.lb.fill(-np.inf)
+            first.ub.fill(np.inf)
+            for c in self.bounds_static:
+                c.apply(state, dt, 0, n_levels, first.lb, first.ub)
+            for lv in levels[1:]:
+                np.copyto(lv.lb, first.lb)
+                np.copyto(lv.ub, first.ub)
         for lv in levels:
-            for t, _ in lv.entries:
-                t.update(state, dt)
-        r = 0
-        for c in self.equalities:
-            c.update(state, dt, self.E[r:r + c.rows], self.e[r:r + c.rows])
-            r += c.rows
-        r = 0
-        for c in self.inequalities:
-            c.update(state, dt, self.Cg[r:r + c.rows], self.lg[r:r + c.rows], self.ug[r:r + c.rows])
-            r += c.rows
-        lb0, ub0 = self._lb0, self._ub0
-        lb0.fill(-np.inf)
-        ub0.fill(np.inf)
-        for c in self.bounds_static:
-            c.apply(state, dt, 0, n_levels, lb0, ub0)
-        for lv in levels:
-            np.copyto(lv.lb, lb0)
-            np.copyto(lv.ub, ub0)
             for c in self.bounds_level:
                 c.apply(state, dt, lv.index, n_levels, lv.lb, lv.ub)
-            for (t, entry), sl in zip(lv.entries, lv.slices):
-                w = entry[1]
-                if w == 1.0:
-                    np.copyto(lv.Abar[sl], t.A)
-                    np.copyto(lv.bbar[sl], t.b)
-                else:
-                    sw = math.sqrt(w)
-                    np.multiply(t.A, sw, out=lv.Abar[sl])
-                    np.multiply(t.b, sw, out=lv.bbar[sl])
+            lv.weighted_rows()
         if levels and not self._bounds_checked:
             bad = np.flatnonzero(~(np.isfinite(levels[-1].lb) & np.isfinite(levels[-1].ub)))
             if len(bad):
@@ -442,16 +526,17 @@ class HierarchicalSolver:
         """The chatter damping of this tick, from the last two solutions (module doc)."""
         s = self.settings
         last, before = self.qdot, self._qdot_before
-        n_last, n_before = float(last @ last), float(before @ before)
+        n_last, n_before = float(np.dot(last, last)), self._speed2_before
         turned_back = (n_last > CHATTER_MIN_SPEED2 and n_before > CHATTER_MIN_SPEED2
-                       and float(last @ before) < -0.5 * math.sqrt(n_last * n_before))
+                       and float(np.dot(last, before)) < -0.5 * math.sqrt(n_last * n_before))
         if turned_back and s.chatter_damping > 0.0:
             self.damping = min(max(2.0 * self.damping, s.chatter_damping), s.chatter_damping_max)
         elif self.damping > 0.0:
             self.damping *= math.exp(-dt / s.chatter_damping_decay_s)
             if self.damping < CHATTER_OFF * s.chatter_damping:
                 self.damping = 0.0  # (and the one-call hierarchy is back)
-        np.copyto(before, last)
+        before[...] = last
+        self._speed2_before = n_last
 
     # ------------------------------------------------------------------ the "daqp" hierarchy: one call
     def _solve_daqp_hierarchy(self, x, status):
@@ -462,21 +547,18 @@ class HierarchicalSolver:
         if not all(c.same_for_all_levels(len(levels)) for c in self.bounds_level):
             status.message = "daqp hierarchy: the levels have different bounds (velocity allocation); cascade"
             return None
-        nv, n_eq = self.nv, self.n_eq
-        lo, hi = self.lo_all, self.hi_all
-        np.copyto(lo[:nv], first.lb)
-        np.copyto(hi[:nv], first.ub)
-        hi[nv:nv + n_eq] = self.e
+        # (lo_all, hi_all begin with the first level's bounds and the contacts: see _build)
         np.copyto(self._tasks_hi, self._tasks_lo)
         ts = time.perf_counter()
-        res = self.daqp_hierarchy.solve(self.A_all, lo, hi, self.settings.regularization + self.damping)
+        res = self.daqp_hierarchy.solve(self.A_all, self.lo_all, self.hi_all,
+                                        self.settings.regularization + self.damping)
         elapsed = time.perf_counter() - ts
         viol = self._violation(res.x, first.lb, first.ub) if res.ok else math.nan
         if not (res.ok and viol <= self.settings.check_tolerance):
             self.daqp_hierarchy.reset()
             status.message = f"daqp hierarchy: {res.status}, violation {viol:.3g}; solved by the cascade"
             return None
-        np.clip(res.x, first.lb, first.ub, out=x)  # (within check_tolerance of them: DAQP's primal tolerance)
+        _clip(res.x, first.lb, first.ub, out=x)  # (within check_tolerance of them: DAQP's primal tolerance)
         self._verified = True  # against the bounds of every level, the contacts and the generic rows
         statuses = []
         label = f"hierarchy:{res.status}"
@@ -493,7 +575,7 @@ class HierarchicalSolver:
         """H, g of a level and its copy of the contacts and generic rows (the back-ends' one-level layout)."""
         nv, n_eq, n_gen = self.nv, self.n_eq, self.n_gen
         if lv.gram_rows is None:
-            np.dot(lv.Abar.T, lv.Abar, out=lv.H)
+            lv.hessian(self.settings.regularization + self.damping)
         else:  # tasks whose A^T A is known (M, I) add it directly; the others through their rows
             lv.H.fill(0.0)
             for t, entry in lv.entries:
@@ -502,14 +584,14 @@ class HierarchicalSolver:
                     lv.H += entry[1] * G
             for sl in lv.gram_rows:
                 lv.H += lv.Abar[sl].T @ lv.Abar[sl]
-        lv.H_diag += self.settings.regularization + self.damping
+            lv.H_diag += self.settings.regularization + self.damping
         np.dot(lv.Abar.T, lv.bbar, out=lv.g)
         np.negative(lv.g, out=lv.g)
-        if n_eq:
+        if n_eq and not lv.shares_rows:
             lv.G[:n_eq] = self.E
             lv.lo[nv:nv + n_eq] = self.e
             lv.hi[nv:nv + n_eq] = self.e
-        if n_gen:
+        if n_gen and not lv.shares_rows:
             lv.G[n_eq:n_eq + n_gen] = self.Cg
             lv.lo[nv + n_eq:nv + n_eq + n_gen] = self.lg
             lv.hi[nv + n_eq:nv + n_eq + n_gen] = self.ug
@@ -523,6 +605,7 @@ class HierarchicalSolver:
         failed = None
         aborted = determined = False
         statuses = []
+        last = self.levels[-1]
         for lv in self.levels:
             st = LevelStatus(lv.index, lv.names, lv.m)
             statuses.append(st)
@@ -547,7 +630,9 @@ class HierarchicalSolver:
             res = self._solve_level(lv, x, st)
             st.time = time.perf_counter() - ts
             st.iterations, st.status, st.ok = res.iterations, res.status, res.ok
-            if res.ok:
+            if res.ok and lv is last:  # the result, clipped into its bounds (met to the solver's tolerance)
+                _clip(res.x, lv.lb, lv.ub, out=x)
+            elif res.ok:
                 np.copyto(x, res.x)
             elif s.on_failure == "keep" and solved:
                 # keep the solution of the levels above: feasible, and its band rows stay consistent below
@@ -555,10 +640,12 @@ class HierarchicalSolver:
             else:
                 failed, aborted = lv, True
                 continue
-            np.copyto(lv.x, x)
+            lv.x[...] = x
             # x is verified against this level's bounds; the final check is needed only if a level below
             # changes nothing (determined, failed and kept) and has other bounds
-            self._verified = lv is self.levels[-1] and res.ok
+            self._verified = lv is last and res.ok
+            if self._verified:  # its residual is its final residual, computed with the result
+                continue
             np.dot(lv.Abar, x, out=lv.c)
             np.subtract(lv.c, lv.bbar, out=lv.res)
             st.residual = _norm(lv.res)
@@ -570,6 +657,11 @@ class HierarchicalSolver:
             status.ok = False
             what = f"level {failed.index + 1} ({'+'.join(failed.names)}) failed: {statuses[failed.index].status}"
             if aborted or s.on_failure == "zero":
+                if self._verified:  # the last level's residual at its own solve, before x is dropped
+                    np.dot(last.Abar, x, out=last.res)
+                    last.res -= last.bbar
+                    statuses[-1].residual = _norm(last.res)
+                    self._verified = False
                 x[:] = 0.0
                 status.zeroed = True
                 status.message = what + "; qdot = 0"
