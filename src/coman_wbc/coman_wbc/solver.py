@@ -23,7 +23,7 @@ turns back within one tick; a target out of reach does: measured on the paper's 
 2-4 mm beyond reach) and on OpenSoT's L2-L4, q_d flipped by the full velocity limit every tick, forever (a
 period-2 cycle through the singular posture at the edge of the workspace, in the level holding the target and,
 through its near-singular directions that its band does not hold, in the levels below). With it q_d comes to
-rest (< 0.1 mrad per tick) at the target's best reach; reachable targets and tracking are untouched (nothing
+rest near the target's best reach (< 1 mrad per tick in the test, against 16 mrad); reachable targets and tracking are untouched (nothing
 turns back). The tick's extra damping is `status.damping`; it ends once decayed to 1 % of `chatter_damping`.
 While it is on, the cascade solves every cycle: DAQP's one-call hierarchy damps far less for the same mu on H
 (measured on an out-of-reach L4: mu = 0.1 on H left q_d flipping by 16 mrad per tick, the cascade 0.8 mrad). Bounds and contacts contain qdot = 0 by
