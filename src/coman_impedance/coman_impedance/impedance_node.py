@@ -32,6 +32,7 @@ from coman_ros.sampled import InputSampler
 from coman_ros.throttle import ThrottledLogger
 
 QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+SENSOR_QOS = QoSProfile(depth=2, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
 
 
 def _stamp_s(stamp) -> float:
@@ -106,11 +107,13 @@ class ImpedanceNode(Node):
         self.create_subscription(JointState, "/joint_states", self._on_joint_state, QOS)
         # Everything else is sampled by the control tick (each /joint_states): no callback per message, so a
         # flood of any of them costs one take per tick (coman_ros.sampled).
+        # The sensors keep two samples, read in order: the bridge publishes them every step, so with one a sample
+        # from anyone else (a bad one, which must be refused and logged) would mostly be replaced before the tick.
         self._sampler = InputSampler(self)
         self._solution_input = self._sampler.subscribe(JointState, "/cartesian/solution", QOS)
-        self._imu_input = self._sampler.subscribe(Imu, "/imu/data", QOS)
+        self._imu_input = self._sampler.subscribe(Imu, "/imu/data", SENSOR_QOS)
         # only the legs' gravity torques depend on which feet carry the robot
-        self._foot_inputs = [self._sampler.subscribe(WrenchStamped, f"/ft/{FOOT_FT_SENSORS[name]}", QOS)
+        self._foot_inputs = [self._sampler.subscribe(WrenchStamped, f"/ft/{FOOT_FT_SENSORS[name]}", SENSOR_QOS)
                              for name in FEET] if self.controller.uses_contacts else []
         self.get_logger().info(
             f"{limb}: joint impedance on {', '.join(joints)}; gravity compensation "
@@ -196,16 +199,15 @@ class ImpedanceNode(Node):
         self._sampler.destroy()
 
     def _take_inputs(self) -> None:
-        """The newest of each sampled input since the last tick, in the order the controller needs them."""
+        """The sampled inputs since the last tick (the newest solution; the sensors' samples in order), in the
+        order the controller needs them."""
         solution = self._solution_input.take()
         if solution is not None:
             self._on_solution(solution)
-        imu = self._imu_input.take()
-        if imu is not None:
+        for imu in self._imu_input.queued():
             self._on_imu(imu)
         for foot, sampled in enumerate(self._foot_inputs):
-            wrench = sampled.take()
-            if wrench is not None:
+            for wrench in sampled.queued():
                 self._on_foot_wrench(foot, wrench)
 
     def _on_joint_state(self, msg: JointState) -> None:
