@@ -1,5 +1,6 @@
-"""coman_ros.sampled over real DDS: a sampled input is never dispatched by the executor, `take` gives the newest
-message, `queued` at most the queue's depth in order, and a flood costs the spinning node no callback."""
+"""coman_ros.sampled over real DDS: a sampled input is never dispatched by the executor, a depth-1 input gives
+the newest message only, a deeper one at most its depth in order, and a flood costs the spinning node no
+callback."""
 from __future__ import annotations
 
 import time
@@ -44,7 +45,7 @@ def _wait_matched(publisher, count=1, timeout_s=10.0):
     assert publisher.get_subscription_count() >= count
 
 
-def test_take_gives_the_newest_and_the_executor_never_runs_a_sampled_input(nodes):
+def test_depth_one_gives_the_newest_and_the_executor_never_runs_a_sampled_input(nodes):
     owner, sender, sampler, executor = nodes
     newest = sampler.subscribe(Int64, "/sampled/newest", QoSProfile(depth=1))
     in_order = sampler.subscribe(Int64, "/sampled/in_order", QoSProfile(depth=4))
@@ -54,12 +55,12 @@ def test_take_gives_the_newest_and_the_executor_never_runs_a_sampled_input(nodes
     pub_order = sender.create_publisher(Int64, "/sampled/in_order", QoSProfile(depth=10))
     _wait_matched(pub_newest, 2)
     _wait_matched(pub_order)
-    assert newest.take() is None
+    assert list(newest.queued()) == []
 
     _publish(pub_newest, range(50))
     _publish(pub_order, range(10))
-    assert newest.take().data == 49
-    assert newest.take() is None  # taken once
+    assert [m.data for m in newest.queued()] == [49]
+    assert list(newest.queued()) == []  # taken once
     assert [m.data for m in in_order.queued()] == [6, 7, 8, 9]  # the depth's newest, oldest first
     assert list(in_order.queued()) == []
 
@@ -74,7 +75,7 @@ def test_a_flood_on_a_sampled_input_wakes_no_callback(nodes):
     owner, sender, sampler, executor = nodes
     flooded = sampler.subscribe(Int64, "/sampled/flood", QoSProfile(depth=1))
     ticks = []
-    owner.create_timer(0.01, lambda: ticks.append(flooded.take()))
+    owner.create_timer(0.01, lambda: ticks.append([m.data for m in flooded.queued()]))
     pub = sender.create_publisher(Int64, "/sampled/flood", QoSProfile(depth=10))
     _wait_matched(pub)
     start = time.monotonic()
@@ -84,7 +85,8 @@ def test_a_flood_on_a_sampled_input_wakes_no_callback(nodes):
             pub.publish(Int64(data=sent))
             sent += 1
         executor.spin_once(timeout_sec=0.0)
-    taken = [m.data for m in ticks if m is not None]
-    # one message at most per tick, in increasing order: the rest were replaced inside DDS, never handed to Python
+    assert all(len(t) <= 1 for t in ticks)  # one message at most per tick
+    taken = [data for t in ticks for data in t]
+    # in increasing order: the rest were replaced inside DDS, never handed to Python
     assert sent > 1000 and 0 < len(taken) <= len(ticks) < sent / 10
     assert taken == sorted(taken)

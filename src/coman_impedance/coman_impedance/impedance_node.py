@@ -201,8 +201,7 @@ class ImpedanceNode(Node):
     def _take_inputs(self) -> None:
         """The sampled inputs since the last tick (the newest solution; the sensors' samples in order), in the
         order the controller needs them."""
-        solution = self._solution_input.take()
-        if solution is not None:
+        for solution in self._solution_input.queued():  # (depth 1: the newest)
             self._on_solution(solution)
         for imu in self._imu_input.queued():
             self._on_imu(imu)

@@ -4,9 +4,11 @@ Why: a node's executor takes and deserialises every message of every subscriptio
 topic flooded at 10 kHz costs the node 10 000 Python callbacks a second (each a take, a deserialisation and a
 rejection), whatever the depth of its queue, and its control loop starves. An input that only matters at the
 control tick (the IK's references, a limb's /cartesian/solution, the IMU, the foot F/T) is subscribed here
-instead: its queue lives in DDS (depth 1: a newer message replaces the older one there, in C++), nothing runs in
-Python when a message arrives, and the loop takes the newest one at its own rate. A flood then costs the node
-one take per tick.
+instead: its queue lives in DDS (a newer message replaces the oldest there, in C++, once the QoS depth is
+full), nothing runs in Python when a message arrives, and the loop reads what is queued, in order, at its own
+rate: depth 1 for the newest only, a little more where each message must be checked (the IK's references, the
+limbs' sensors, which the bridge also publishes every step). A flood then costs the node at most the depth in
+takes per tick.
 
 The subscriptions belong to a second node of the same process (`<node>_sampled`, same namespace, no parameter
 services, no rosout) that no executor spins: an executor waits on every subscription of the nodes it spins, so
@@ -20,20 +22,14 @@ from rclpy.qos import QoSProfile
 
 
 class SampledInput:
-    """One topic read by the loop: `take()` the newest message since the last read (or None), `queued()` each of
-    them in order (at most the QoS depth: what a burst between two reads can leave)."""
+    """One topic read by the loop: `queued()` yields the messages since the last read, oldest first (at most the
+    QoS depth: what a burst between two reads can leave; with depth 1, the newest alone)."""
 
     def __init__(self, subscription):
         self._subscription = subscription
         self._handle = subscription.handle
         self._type = subscription.msg_type
         self.topic = subscription.topic_name
-
-    def take(self):
-        newest = None
-        for newest in self.queued():  # depth 1 keeps one message at most; a deeper queue is drained to its newest
-            pass
-        return newest
 
     def queued(self):
         while True:

@@ -257,12 +257,10 @@ class WbcNode(Node):
                              for limb in LIMBS]
 
     def _take_seed_inputs(self) -> None:
-        imu = self._imu_input.take()
-        if imu is not None:
+        for imu in self._imu_input.queued():  # (depth 1: the newest, as for the seeds)
             self._on_imu(imu)
         for sampled in self._seed_inputs:
-            command = sampled.take()
-            if command is not None:
+            for command in sampled.queued():
                 self._on_limb_command(command)
 
     def _take_references(self) -> None:
