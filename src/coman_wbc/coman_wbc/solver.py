@@ -16,7 +16,7 @@ hence lies strictly inside the band. Rows with zero weight are zero in Abar and 
 mu (`regularization`) is absolute, in (rad/s)^-2 per unit task cost: the same for every back-end, since it is in
 H and the back-ends add nothing (DAQP's proximal term off).
 Chatter damping (Levenberg-Marquardt's rule, raise the damping after a step that the next one undoes): when two
-consecutive solutions turn back (cos(qdot_k, qdot_k-1) < -0.5, both non-negligible), every level's mu gets
+consecutive solutions turn back (cos(qdot_k, qdot_k-1) < -0.5, both faster than 0.1 rad/s), every level's mu gets
 `chatter_damping` more, doubled at each further reversal up to `chatter_damping_max`; it decays with the time
 constant `chatter_damping_decay_s` while the solutions do not turn back. At the IK's rate a smooth motion never
 turns back within one tick; a target out of reach does: measured on the paper's stack (dt 4 ms, r_wrist targets
@@ -62,8 +62,10 @@ from .stack import Stack
 from .tasks.base import Task
 
 _task_gram = Task.gram
-# (rad/s)^2: solutions slower than 1e-4 rad/s (convergence noise) never count as turning back
-CHATTER_MIN_SPEED2 = 1e-8
+# (rad/s)^2: only solutions faster than 0.1 rad/s (norm over the joints) count as turning back; slower reversals
+# are a closed loop settling (seen at 1e-4 rad/s: the node's 10 cm reach damped to a stop 8 mm short), while the
+# chatter this is for runs at the velocity limits (4 rad/s)
+CHATTER_MIN_SPEED2 = 1e-2
 CHATTER_OFF = 1e-2  # the chatter damping ends when it has decayed to this fraction of chatter_damping
 
 
