@@ -33,11 +33,36 @@ def version(dist: str) -> str:
         return "not installed"
 
 
-class PinkRunner:
+class _PeerRunner:
+    """One step of a pink-style library `lib` (pink, mink: the same build_ik / Configuration API)."""
+
+    lib = None
+    conf = None
+    solver = ""
+    failures = 0
+
+    def step(self):
+        conf = self.conf
+        t0 = time.perf_counter()
+        problem = self.lib.build_ik(conf, self.tasks, DT, damping=MU, limits=self.limits, constraints=self.feet)
+        t1 = time.perf_counter()
+        result = self.qpsolvers.solve_problem(problem, solver=self.solver)
+        t2 = time.perf_counter()
+        if result.found and result.x is not None:
+            v = result.x / DT
+        else:
+            self.failures += 1
+            v = np.zeros(self.model.nv)
+        conf.integrate_inplace(v, DT)
+        t3 = time.perf_counter()
+        return t3 - t0, t2 - t1
+
+
+class PinkRunner(_PeerRunner):
     label = "pink"
 
     def __init__(self, solver: str):
-        import pink  # noqa: F401
+        import pink
         import pinocchio as pin
         import qpsolvers
         from pink.limits import ConfigurationLimit, FloatingBaseVelocityLimit, VelocityLimit
@@ -45,7 +70,7 @@ class PinkRunner:
 
         from coman_description.robot import build_pinocchio_model
 
-        self.pin, self.pink, self.qpsolvers = pin, pink, qpsolvers
+        self.pin, self.lib, self.qpsolvers = pin, pink, qpsolvers
         self.name, self.solver, self.levels = "L1", solver, 1
         self.model = build_pinocchio_model()   # its own model: pink attaches attributes to it
         self.data = self.model.createData()
@@ -63,33 +88,17 @@ class PinkRunner:
 
     def start(self, q0, goal):
         pin = self.pin
-        self.conf = self.pink.Configuration(self.model, self.data, q0)
+        self.conf = self.lib.Configuration(self.model, self.data, q0)
         for t in [self.l, self.r, self.com, self.post] + self.feet:
             t.set_target_from_configuration(self.conf)
         R0 = self.conf.get_transform_frame_to_world("r_wrist").rotation
         self.r.set_target(pin.SE3(R0.copy(), np.asarray(goal, dtype=float).copy()))
 
-    def step(self):
-        conf = self.conf
-        t0 = time.perf_counter()
-        problem = self.pink.build_ik(conf, self.tasks, DT, damping=MU, limits=self.limits, constraints=self.feet)
-        t1 = time.perf_counter()
-        result = self.qpsolvers.solve_problem(problem, solver=self.solver)
-        t2 = time.perf_counter()
-        if result.found and result.x is not None:
-            v = result.x / DT
-        else:
-            self.failures += 1
-            v = np.zeros(self.model.nv)
-        conf.integrate_inplace(v, DT)
-        t3 = time.perf_counter()
-        return t3 - t0, t2 - t1
-
     def q(self):
         return self.conf.q
 
 
-class MinkRunner:
+class MinkRunner(_PeerRunner):
     label = "mink"
 
     def __init__(self, solver: str, rm):
@@ -99,7 +108,7 @@ class MinkRunner:
 
         from coman_description.robot import urdf_path
 
-        self.mink, self.mujoco, self.qpsolvers = mink, mujoco, qpsolvers
+        self.lib, self.mujoco, self.qpsolvers = mink, mujoco, qpsolvers
         self.name, self.solver, self.levels = "L1", solver, 1
         spec = mujoco.MjSpec.from_file(str(urdf_path()))  # the URDF's <mujoco> block keeps every link a body
         root = spec.worldbody.first_body()
@@ -143,28 +152,12 @@ class MinkRunner:
         return q
 
     def start(self, q0, goal):
-        mink = self.mink
+        mink = self.lib
         self.conf.update(self.to_mj(q0))
         for t in [self.l, self.r, self.com, self.post] + self.feet:
             t.set_target_from_configuration(self.conf)
         T0 = self.conf.get_transform_frame_to_world("r_wrist", "body")
         self.r.set_target(mink.SE3.from_rotation_and_translation(T0.rotation(), np.asarray(goal, dtype=float)))
-
-    def step(self):
-        conf = self.conf
-        t0 = time.perf_counter()
-        problem = self.mink.build_ik(conf, self.tasks, DT, damping=MU, limits=self.limits, constraints=self.feet)
-        t1 = time.perf_counter()
-        result = self.qpsolvers.solve_problem(problem, solver=self.solver)
-        t2 = time.perf_counter()
-        if result.found and result.x is not None:
-            v = result.x / DT
-        else:
-            self.failures += 1
-            v = np.zeros(self.model.nv)
-        conf.integrate_inplace(v, DT)
-        t3 = time.perf_counter()
-        return t3 - t0, t2 - t1
 
     def q(self):
         return self.to_pin(self.conf.q)
