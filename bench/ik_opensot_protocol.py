@@ -19,8 +19,11 @@ r_wrist position error <= 1 mm within the 1000 steps (OpenSoT's metric).
 com and l_wrist; where r_wrist shares its level with weighted tasks - L1, L2, L3, the paper's, pink's and
 mink's L1 - that objective is the level's weighted sum, whose compromise no solver of the stack can beat; L4's
 r_wrist is alone: its own error); a goal is "at best" if the final error is <= 1 mm where that minimum's error is
-< 1 mm, else within 0.5 mm of it, and the IK held its constraints. The lines "reachable with ..." are r_wrist
-alone with feet, CoM, left wrist held: what a stack without soft partners could reach.
+< 1 mm, else within 0.5 mm of it, and the IK held its constraints. "Local": the same test against the minimum
+SLSQP reaches when it starts from the IK's own final posture, i.e. the bottom of the basin the IK ended in; a goal
+at local but not at best ended at another local minimum of the same objective (the IK is a local method), one
+at neither did not converge. The lines "reachable with ..." are r_wrist alone with feet, CoM, left wrist held:
+what a stack without soft partners could reach.
 Timing: perf_counter around one step: "tick" = model update + assembly + all QPs + integration (ours: one
 WholeBodyIK.tick; pink/mink: build_ik + solve_problem + integrate_inplace, which runs their next forward
 kinematics), "QP" = the QP solves alone (ours: status.t_qp, all levels; pink/mink: qpsolvers.solve_problem).
@@ -45,7 +48,7 @@ import numpy as np  # noqa: E402
 
 from coman_wbc import RobotModel  # noqa: E402
 
-from ik.best import CONSTRAINT_SETS, STACK_REFERENCES, constrained_minima  # noqa: E402
+from ik.best import CONSTRAINT_SETS, STACK_REFERENCES, constrained_minima, local_minima  # noqa: E402
 from ik.ours import STACKS, OursRunner  # noqa: E402
 from ik.peers import MinkRunner, PinkRunner, version  # noqa: E402
 from ik.protocol import AT_BEST_MARGIN, DT, N_GOALS, STEPS, SUCCESS, Evaluator, make_goals  # noqa: E402
@@ -202,14 +205,14 @@ def main():
     print(f"r_wrist goals: {n}, {args.steps} steps each; errors in mm; times in us per step, median / p99 over all "
           f"{n * args.steps} steps, and the median over the first {MOVING} steps of every goal (moving)")
     head = (f"{'stack':6s} {'IK':27s} {'lv':>2s} {'success':>8s} {'at best':>8s} {'err med':>8s} {'err max':>8s} "
-            f"{'steps':>5s} {'QP med/p99':>13s} {'tick med/p99':>13s} {'moving':>7s} {'tick/ours L1':>12s} "
+            f"{'local':>6s} {'steps':>5s} {'QP med/p99':>13s} {'tick med/p99':>13s} {'moving':>7s} {'tick/ours L1':>12s} "
             f"{'QP/ours L1':>10s} {'fail':>4s} {'retry':>5s} {'held':>5s} {'rest':>5s} {'feet':>6s}")
     print(head)
     print("-" * len(head))
     notes = []
-    md = ["| stack | IK | levels | success | at best | err median | err max | steps to 1 mm | QP median / p99 | "
+    md = ["| stack | IK | levels | success | at best | err median | err max | at local min | steps to 1 mm | QP median / p99 | "
           "tick median / p99 | tick moving | tick / ours L1 | QP / ours L1 | failed steps | retried steps | held | "
-          "at rest | feet drift max |", "|" + "---|" * 18]
+          "at rest | feet drift max |", "|" + "---|" * 19]
     for r in runners:
         d = rec[id(r)]
         ref = best[f"stack:{r.name}"]["error"]  # pink and mink run L1
@@ -218,11 +221,25 @@ def main():
         held = np.array([held_ok(r, x) for x in d["drift"]])
         rest = int(np.sum(d["last_step"] < AT_REST))
         at_best = np.where(ref < SUCCESS, err <= SUCCESS, err <= ref + AT_BEST_MARGIN) & held
+        tag = f"{r.label} {r.name} {getattr(r, 'tag', '')}".strip()
+        local = local_minima(rm, q0, goals, r.name, d["q"])
+        at_local = np.where(local < SUCCESS, err <= SUCCESS, err <= local + AT_BEST_MARGIN) & held
+        missed = np.flatnonzero(~at_best)
+        if len(missed):
+            basin = [f"#{i} {err[i] * 1e3:.2f} mm (its basin {local[i] * 1e3:.2f}, best {ref[i] * 1e3:.2f})"
+                     for i in missed if at_local[i]]
+            stuck = [f"#{i} {err[i] * 1e3:.2f} mm (its basin {local[i] * 1e3:.2f})"
+                     for i in missed if not at_local[i]]
+            if basin:
+                notes.append(f"{tag}: not at best but at the bottom of its own basin (another local minimum of "
+                             f"the same objective): {', '.join(basin)}")
+            if stuck:
+                notes.append(f"{tag}: not at best and not converged in its basin: {', '.join(stuck)}")
         beat = np.flatnonzero(err < ref - 1e-4)
         for what, idx in (("the SLSQP minimum missed a better local optimum", beat[held[beat]]),
                           ("the IK left its constraints (see held)", beat[~held[beat]])):
             if len(idx):
-                notes.append(f"{r.label} {r.name} {getattr(r, 'tag', '')}: final error below the constrained minimum "
+                notes.append(f"{tag}: final error below the constrained minimum "
                              f"by > 0.1 mm on goals {idx.tolist()}: {what}")
         hits = d["hit"][d["hit"] > 0]
         tick, qp = d["tick"], d["qp"]
@@ -234,12 +251,12 @@ def main():
             ik += f" [{r.tag}]"
         print(f"{r.name:6s} {ik:27s} {r.levels:2d} {raw:>5d}/{n:<2d} {int(at_best.sum()):>5d}/{n:<2d} "
               f"{np.median(err) * 1e3:8.3f} {err.max() * 1e3:8.3f} "
-              f"{(int(np.median(hits)) if len(hits) else -1):5d} {us(qp):6.0f}/{us(qp, 99):6.0f} "
+              f"{int(at_local.sum()):>3d}/{n:<2d} {(int(np.median(hits)) if len(hits) else -1):5d} {us(qp):6.0f}/{us(qp, 99):6.0f} "
               f"{us(tick):6.0f}/{us(tick, 99):6.0f} {us(tick[:, :MOVING]):7.0f} {ratio} {qratio} "
               f"{r.failures:4d} {r.retries:5d} {int(held.sum()):5d} {rest:5d} {feet * 1e3:6.3f}")
         md.append(f"| {r.name} | {ik} | {r.levels} | {raw}/{n} | {int(at_best.sum())}/{n} | "
                   f"{np.median(err) * 1e3:.3f} | {err.max() * 1e3:.3f} | "
-                  f"{(int(np.median(hits)) if len(hits) else '-')} | {us(qp):.0f} / "
+                  f"{int(at_local.sum())}/{n} | {(int(np.median(hits)) if len(hits) else '-')} | {us(qp):.0f} / "
                   f"{us(qp, 99):.0f} | {us(tick):.0f} / {us(tick, 99):.0f} | {us(tick[:, :MOVING]):.0f} | "
                   f"{ratio.strip()} | {qratio.strip()} | {r.failures} | {r.retries if r.label == 'ours' else '-'} | "
                   f"{int(held.sum())} | {rest} | {feet * 1e3:.3f} |")
@@ -248,8 +265,9 @@ def main():
             lw = max(x["l_wrist_pos"] for x in d["drift"])
             notes.append(f"ours {r.name}: held CoM drift max {com * 1e3:.3f} mm, l_wrist drift max {lw * 1e3:.3f} mm")
     print("-" * len(head))
-    print("success: r_wrist error <= 1 mm within the steps (OpenSoT's metric); at best: see the doc string; steps: "
-          "median steps to 1 mm;\nmoving: tick median over the first steps; fail: steps with a failed "
+    print("success: r_wrist error <= 1 mm within the steps (OpenSoT's metric); at best: see the doc string; local: "
+          "the same test against the minimum SLSQP reaches from the IK's own final posture (the IK converged in its "
+          "basin); steps: median steps to 1 mm;\nmoving: tick median over the first steps; fail: steps with a failed "
           "solve (ours: status not ok; pink/mink: no solution, dq = 0); retry: ours, steps where a level was re-solved "
           "(cold / fallback) after its warm solve failed;\nheld: goals whose feet (and for L3/L4 the levels above "
           "r_wrist) ended within 1 mm / 0.01 rad of the start (required for 'at best'); rest: goals whose last step "

@@ -167,6 +167,23 @@ class ConstrainedBest:
             xs.append(x)
         return xs
 
+    def _minimize(self, x0, goal, held, terms):
+        """One SLSQP run from x0: (objective, r_wrist error, violation, q) at its end."""
+        cons = {"type": "eq", "fun": lambda x: self.equalities(x, held)[0],
+                "jac": lambda x: self.equalities(x, held)[1]}
+        res = minimize(lambda x: self.objective(x, goal, terms), x0, jac=True, method="SLSQP",
+                       bounds=self.bounds, constraints=[cons], options={"maxiter": 500, "ftol": 1e-14})
+        x = np.clip(res.x, self.lo, self.hi)
+        viol = float(np.max(np.abs(self.equalities(x, held)[0])))
+        return self.objective(x, goal, terms)[0], self.r_wrist_error(x, goal), viol, self.q.copy()
+
+    def local(self, goal, held, q_end, terms=OBJECTIVES["r_wrist"]):
+        """r_wrist's error at the constrained minimum SLSQP reaches from an IK's own final posture q_end (the
+        local optimum of the basin the IK ended in; nan if SLSQP ends infeasible)."""
+        x0 = np.clip(pin.difference(self.m, self.q0, q_end), self.lo, self.hi)
+        _, error, viol, _ = self._minimize(x0, goal, held, terms)
+        return error if viol <= FEASIBLE else np.nan
+
     def solve(self, goal, held, seed=0, terms=OBJECTIVES["r_wrist"]):
         """(r_wrist error at the minimum in m, violation, q at the minimum, starts tried)."""
         alone = tuple(terms) == OBJECTIVES["r_wrist"]
@@ -174,15 +191,9 @@ class ConstrainedBest:
         tried = 0
         for x0 in self.starts(seed):
             tried += 1
-            cons = {"type": "eq", "fun": lambda x: self.equalities(x, held)[0],
-                    "jac": lambda x: self.equalities(x, held)[1]}
-            res = minimize(lambda x: self.objective(x, goal, terms), x0, jac=True, method="SLSQP",
-                           bounds=self.bounds, constraints=[cons], options={"maxiter": 500, "ftol": 1e-14})
-            x = np.clip(res.x, self.lo, self.hi)
-            viol = float(np.max(np.abs(self.equalities(x, held)[0])))
-            value = self.objective(x, goal, terms)[0]
+            value, error, viol, q = self._minimize(x0, goal, held, terms)
             if viol <= FEASIBLE and value < best[0]:
-                best = (value, self.r_wrist_error(x, goal), viol, self.q.copy())
+                best = (value, error, viol, q)
             if alone and best[1] < REACHED:
                 break
         return best[1], best[2], best[3], tried
@@ -201,3 +212,14 @@ def constrained_minima(rm, q0, goals, sets=tuple(CONSTRAINT_SETS), seed=0, stack
         out[name] = {"error": np.array([r[0] for r in res]), "violation": np.array([r[1] for r in res]),
                      "q": np.array([r[2] for r in res]), "tried": np.array([r[3] for r in res])}
     return out
+
+
+def local_minima(rm, q0, goals, stack: str, q_ends) -> np.ndarray:
+    """(n,) r_wrist errors at the constrained minima of `stack`'s r_wrist level (STACK_REFERENCES) that SLSQP
+    reaches from an IK's final postures q_ends: where the IK's own basin bottoms out. An IK whose final error
+    matches it converged; one far above it did not (a miss of the independent minimum with a match here is a
+    different basin of the same objective, not a failure to converge)."""
+    solver = ConstrainedBest(rm, q0)
+    objective, held = STACK_REFERENCES[stack]
+    terms, held = OBJECTIVES[objective], CONSTRAINT_SETS[held]
+    return np.array([solver.local(g, held, q, terms) for g, q in zip(goals, q_ends)])
