@@ -1,8 +1,6 @@
 """The whole-body IK in the real graph: bridge + five impedance processes + wbc_node, over DDS, lockstep."""
 from __future__ import annotations
 
-import threading
-import time
 
 import numpy as np
 import pytest
@@ -10,6 +8,7 @@ from geometry_msgs.msg import PoseStamped
 from rclpy.qos import QoSProfile
 from sensor_msgs.msg import JointState
 
+from coman_bringup.background import BackgroundNode
 from coman_bringup.cli import start_robot
 from coman_bringup.recorder import Recorder
 from coman_bringup.report import frame_positions, stand_summary
@@ -19,28 +18,19 @@ from coman_description import LIMBS, load_description
 DESC = load_description()
 
 
-class Probe:
+class Probe(BackgroundNode):
     """The test's own rclpy node: the latest r_wrist reference and IK solution, and a reference publisher."""
 
-    def __init__(self, node):
-        self.node = node
+    def __init__(self, domain_id: int):
+        super().__init__(domain_id, "test_probe")
+        node = self.node
         self.current = None
         self.solutions = []
         qos = QoSProfile(depth=10)
         node.create_subscription(PoseStamped, "/cartesian/r_wrist/current_reference", self._on_ref, qos)
         node.create_subscription(JointState, "/cartesian/solution", self._on_solution, qos)
         self.reference = node.create_publisher(PoseStamped, "/cartesian/r_wrist/reference", qos)
-        from coman_ros.run import make_executor
-
-        self._executor = make_executor(node.context)
-        self._executor.add_node(node)
-        self._running = True
-        self._thread = threading.Thread(target=self._spin, daemon=True)
-        self._thread.start()
-
-    def _spin(self):
-        while self._running:
-            self._executor.spin_once(timeout_sec=0.05)
+        self.start_spinning()
 
     def _on_ref(self, msg):
         self.current = msg
@@ -48,19 +38,9 @@ class Probe:
     def _on_solution(self, msg):
         self.solutions.append((msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec, np.array(msg.position)))
 
-    def wait(self, predicate, timeout_s):
-        deadline = time.monotonic() + timeout_s
-        while time.monotonic() < deadline and not predicate():
-            time.sleep(0.02)
-        return predicate()
-
     def send(self, pose: PoseStamped):
-        assert self.wait(lambda: self.reference.get_subscription_count() > 0, 10.0)
+        assert self.wait_for(lambda: self.reference.get_subscription_count() > 0, 10.0)
         self.reference.publish(pose)
-
-    def close(self):
-        self._running = False
-        self._thread.join(timeout=2.0)
 
 
 @pytest.fixture
@@ -71,8 +51,8 @@ def recorder(graph):
 
 
 @pytest.fixture
-def probe(ros_node):
-    p = Probe(ros_node)
+def probe(graph):
+    p = Probe(graph.domain_id)
     yield p
     p.close()
 
@@ -89,7 +69,7 @@ def _shifted(msg: PoseStamped, dx=0.0, dy=0.0, dz=0.0) -> PoseStamped:
 
 def test_right_wrist_reference_10cm_away_is_reached_within_2mm_while_standing(graph, recorder, probe):
     start_robot(graph, "lockstep", ik=True)
-    assert probe.wait(lambda: probe.current is not None, 120.0), "no current_reference from the IK"
+    assert probe.wait_for(lambda: probe.current is not None, 120.0), "no current_reference from the IK"
     t0 = recorder.latest_joint_stamp
     start = probe.current
     probe.send(_shifted(start, dx=0.10))
@@ -105,7 +85,7 @@ def test_right_wrist_reference_10cm_away_is_reached_within_2mm_while_standing(gr
 
 def test_bad_references_are_rejected_and_change_nothing(graph, recorder, probe):
     start_robot(graph, "lockstep", ik=True)
-    assert probe.wait(lambda: probe.current is not None, 120.0)
+    assert probe.wait_for(lambda: probe.current is not None, 120.0)
     good = probe.current
     bad = []
     nan = _shifted(good, dx=float("nan"))
@@ -131,7 +111,7 @@ def test_bad_references_are_rejected_and_change_nothing(graph, recorder, probe):
 
 def test_killing_the_ik_leaves_the_robot_standing_and_a_restart_does_not_jump(graph, recorder, probe):
     start_robot(graph, "lockstep", ik=True)
-    assert probe.wait(lambda: probe.current is not None, 120.0)
+    assert probe.wait_for(lambda: probe.current is not None, 120.0)
     probe.send(_shifted(probe.current, dx=0.08))
     t0 = recorder.latest_joint_stamp
     assert wait_sim_time(recorder, graph, t0 + 0.3, timeout_s=120.0)  # mid-motion
@@ -141,7 +121,7 @@ def test_killing_the_ik_leaves_the_robot_standing_and_a_restart_does_not_jump(gr
     held = {limb: limb_series(recorder, limb)[1][-1] for limb in LIMBS}
     n_before = len(probe.solutions)
     graph.restart("wbc")
-    assert probe.wait(lambda: len(probe.solutions) > n_before, 60.0), "the restarted IK published nothing"
+    assert probe.wait_for(lambda: len(probe.solutions) > n_before, 60.0), "the restarted IK published nothing"
     first = probe.solutions[n_before][1]
     jump = max(np.abs(first[DESC.limb_index(limb)] - held[limb]).max() for limb in LIMBS)
     assert jump < 1e-3
@@ -155,13 +135,13 @@ def test_parameters_change_online_within_their_ranges(graph, recorder, probe):
     from rclpy.parameter_client import AsyncParameterClient
 
     start_robot(graph, "lockstep", ik=True)
-    assert probe.wait(lambda: probe.current is not None, 120.0)
+    assert probe.wait_for(lambda: probe.current is not None, 120.0)
     client = AsyncParameterClient(probe.node, "/wbc")
     assert client.wait_for_services(timeout_sec=10.0)
 
     def set_one(name, value):
         future = client.set_parameters([Parameter(name, value=value)])
-        assert probe.wait(future.done, 10.0)
+        assert probe.wait_for(future.done, 10.0)
         return future.result().results[0]
 
     assert set_one("posture_beta", 0.5).successful
@@ -170,7 +150,7 @@ def test_parameters_change_online_within_their_ranges(graph, recorder, probe):
     assert not set_one("rate", 5000.0).successful
     assert set_one("r_wrist.lambda", 0.5).successful
     future = client.get_parameters(["posture_beta", "r_wrist.lambda"])
-    assert probe.wait(future.done, 10.0)
+    assert probe.wait_for(future.done, 10.0)
     assert [v.double_value for v in future.result().values] == [0.5, 0.5]
     t0 = recorder.latest_joint_stamp
     assert wait_sim_time(recorder, graph, t0 + 1.0, timeout_s=120.0)

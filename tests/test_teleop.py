@@ -12,6 +12,7 @@ import time
 import numpy as np
 import pytest
 
+from coman_bringup.background import BackgroundNode
 from coman_bringup.target import offset_pose, quat_from_rpy, quat_mul, rotation_angle
 from coman_bringup.teleop import (TASKS, ZERO, KeyHold, KeyState, RawTerminal, Relay, check_frame, check_twist,
                                   handle_key, parse_keys, scale_twist)
@@ -170,10 +171,10 @@ def test_raw_terminal_is_restored_even_on_an_exception():
 
 
 # ============================================================================================ teleop_node alone
-class Listener:
+class Listener(BackgroundNode):
     """The test's node: publishes /cmd_vel and /teleop/select, records every velocity_reference per task."""
 
-    def __init__(self, node):
+    def __init__(self, domain_id: int):
         from geometry_msgs.msg import PoseStamped, Twist, TwistStamped
         from nav_msgs.msg import Odometry
         from rclpy.qos import QoSProfile
@@ -181,9 +182,8 @@ class Listener:
         from sensor_msgs.msg import JointState
         from std_msgs.msg import String
 
-        from coman_ros.run import make_executor
-
-        self.node = node
+        super().__init__(domain_id, "test_listener")
+        node = self.node
         self.got = {t: [] for t in TASKS}
         self.refs = {t: [] for t in ("l_wrist", "r_wrist")}
         self._lock = threading.Lock()
@@ -203,15 +203,7 @@ class Listener:
         self.cmd = node.create_publisher(Twist, "/cmd_vel", QoSProfile(depth=10))
         self.sel = node.create_publisher(String, "/teleop/select", QoSProfile(depth=10))
         self._Twist, self._String = Twist, String
-        self._executor = make_executor(node.context)
-        self._executor.add_node(node)
-        self._running = True
-        self._thread = threading.Thread(target=self._spin, daemon=True)
-        self._thread.start()
-
-    def _spin(self):
-        while self._running:
-            self._executor.spin_once(timeout_sec=0.05)
+        self.start_spinning()
 
     def _on(self, task, msg):
         t, a = msg.twist.linear, msg.twist.angular
@@ -272,10 +264,7 @@ class Listener:
             return self.got[task][-1]
 
     def wait(self, predicate, timeout_s=10.0):
-        deadline = time.monotonic() + timeout_s
-        while time.monotonic() < deadline and not predicate():
-            time.sleep(0.01)
-        return predicate()
+        return self.wait_for(predicate, timeout_s, poll_s=0.01)
 
     def matched(self, timeout_s=20.0):
         """teleop_node is up: it subscribes our inputs and publishes to us on every task's topic."""
@@ -291,14 +280,11 @@ class Listener:
     def select(self, task):
         self.sel.publish(self._String(data=task))
 
-    def close(self):
-        self._running = False
-        self._thread.join(timeout=2.0)
 
 
 @pytest.fixture
-def listener(ros_node):
-    lis = Listener(ros_node)
+def listener(graph):
+    lis = Listener(graph.domain_id)
     yield lis
     lis.close()
 
