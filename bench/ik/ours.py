@@ -62,8 +62,9 @@ class OursRunner:
     label = "ours"
 
     def __init__(self, name: str, backend: str = "daqp", paper: bool = False, mu: float = MU,
-                 cap=CONTACT_CAP, tag: str = "", hierarchy: str | None = None):
+                 cap=CONTACT_CAP, tag: str = "", hierarchy: str | None = None, dt: float = DT):
         self.name = name
+        self.dt = dt
         self.backend = backend
         self.tag = tag
         model = RobotModel()
@@ -95,7 +96,7 @@ class OursRunner:
     def step(self):
         ik = self.ik
         t0 = time.perf_counter()
-        ik.tick(None, DT)
+        ik.tick(None, self.dt)
         t1 = time.perf_counter()
         st = ik.status
         self.failures += not st.ok
