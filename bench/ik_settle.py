@@ -1,10 +1,11 @@
 """How one IK settles on one goal of OpenSoT's protocol: the chatter damping, the motion and the error over time.
 
     .venv/bin/python bench/ik_settle.py [--stack L4] [--goal 3 | --offset X,Y,Z] [--seed 0] [--dt 0.01]
-                                        [--steps 3000] [--windows 20]
+                                        [--inactive TASK,...] [--steps 3000] [--windows 20]
 
 The protocol's stacks, goals and dt (bench/ik_opensot_protocol.py); `--offset` instead sets the goal at the
-homing pose's r_wrist position + offset (m), `--dt` another tick (the node's is 0.004). Prints the ticks where the chatter damping
+homing pose's r_wrist position + offset (m), `--dt` another tick (the node's is 0.004), `--inactive` switches
+tasks off (e.g. postural,min_effort: the paper's level 1 alone). Prints the ticks where the chatter damping
 was raised (coman_wbc.solver: a step that the next one undoes), then per window of steps the r_wrist error at
 its start, the largest joint step within it and the largest damping. For a goal out of reach it shows whether
 q_d comes to rest, creeps (a lower level still converging) or cycles (the damping decays, the chatter returns
@@ -35,6 +36,7 @@ def main():
     ap.add_argument("--offset", default="", help="goal = home r_wrist + this (m), e.g. 0.35,-0.15,0")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--dt", type=float, default=DT)
+    ap.add_argument("--inactive", default="", help="comma list of tasks to switch off")
     ap.add_argument("--steps", type=int, default=3000)
     ap.add_argument("--windows", type=int, default=20)
     args = ap.parse_args()
@@ -51,6 +53,11 @@ def main():
     else:
         goal, what = make_goals(ev.p_r0, args.seed, N_GOALS)[args.goal], f"goal #{args.goal} (seed {args.seed})"
     runner = OursRunner(args.stack, paper=args.stack == "paper", dt=args.dt)
+    for task in filter(None, args.inactive.split(",")):
+        try:
+            runner.ik.set_active(task, False)
+        except (KeyError, ValueError) as exc:
+            ap.error(f"--inactive: {exc}")
     runner.start(q0, goal)
     error, step, damping = np.zeros(args.steps), np.zeros(args.steps), np.zeros(args.steps)
     q_before = np.array(runner.q())
