@@ -324,6 +324,7 @@ class HierarchicalSolver:
         self._tasks_lo = self.lo_all[nv + n_eq + n_gen:]
         self._tasks_hi = self.hi_all[nv + n_eq + n_gen:]
         self._check = np.zeros(nv)
+        self._static_bounds = (np.zeros(nv), np.zeros(nv))  # the level-independent bounds of the tick
         self._check_rows = np.zeros(n_eq + n_gen)
         # every constraint's rows, as views (made once per structure: the constraints may cache views of them)
         self._equality_rows, self._inequality_rows = [], []
@@ -484,26 +485,38 @@ class HierarchicalSolver:
         for c, C, lower, upper in self._inequality_rows:
             c.update(state, dt, C, lower, upper)
         if levels:
-            # the bounds of every level: the level-independent ones into the first level's, copied to the
-            # others, then each level's own
-            first = levels[0]
-            first.lb.fill(-np.inf)
-            first.ub.fill(np.inf)
+            # the level-independent bounds once, then the first level's own; the other levels' are made only
+            # when the cascade solves them (the one-call hierarchy uses the first level's: it runs only when
+            # every level has the same bounds)
+            static_lb, static_ub = self._static_bounds
+            static_lb.fill(-np.inf)
+            static_ub.fill(np.inf)
             for c in self.bounds_static:
-                c.apply(state, dt, 0, n_levels, first.lb, first.ub)
-            for lv in levels[1:]:
-                np.copyto(lv.lb, first.lb)
-                np.copyto(lv.ub, first.ub)
+                c.apply(state, dt, 0, n_levels, static_lb, static_ub)
+            self._bounds_of = (state, dt)
+            self._levels_bounded = 0
+            self._level_bounds(1)
         for lv in levels:
-            for c in self.bounds_level:
-                c.apply(state, dt, lv.index, n_levels, lv.lb, lv.ub)
             lv.weighted_rows()
         if levels and not self._bounds_checked:
+            self._level_bounds(n_levels)
             bad = np.flatnonzero(~(np.isfinite(levels[-1].lb) & np.isfinite(levels[-1].ub)))
             if len(bad):
                 raise ValueError(f"variables {bad.tolist()} of qdot are unbounded: add JointLimits and "
                                  "VelocityLimits (which also bounds the floating base) to the stack")
             self._bounds_checked = True
+
+    def _level_bounds(self, n: int) -> None:
+        """This tick's bounds of the first n levels (the level-independent ones and each level's own)."""
+        state, dt = self._bounds_of
+        static_lb, static_ub = self._static_bounds
+        n_levels = len(self.levels)
+        for lv in self.levels[self._levels_bounded:n]:
+            np.copyto(lv.lb, static_lb)
+            np.copyto(lv.ub, static_ub)
+            for c in self.bounds_level:
+                c.apply(state, dt, lv.index, n_levels, lv.lb, lv.ub)
+        self._levels_bounded = max(self._levels_bounded, n)
 
     def _violation(self, x, lb, ub) -> float:
         """Largest violation at x of the bounds [lb, ub], the contacts and the generic rows (nan if x is not
@@ -601,6 +614,7 @@ class HierarchicalSolver:
             lv.backend = make_backend(self.settings.backend, nv, n_eq, lv.n_in, self.settings)
 
     def _solve_cascade(self, state, x, status):
+        self._level_bounds(len(self.levels))
         s = self.settings
         tol = s.hierarchy_tolerance
         solved = []      # levels whose optimality the levels below keep

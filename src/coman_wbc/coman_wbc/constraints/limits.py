@@ -68,6 +68,7 @@ class VelocityLimits(BoundConstraint):
             raise ValueError("the floating-base velocity bounds must be finite and positive")
         self.base_linear = float(base_linear)
         self.base_angular = float(base_angular)
+        self._same_key, self._same = None, True  # same_for_all_levels' last answer and its (alpha, n_levels)
 
     def _bind(self, model):
         v = np.empty(model.nv)
@@ -98,8 +99,12 @@ class VelocityLimits(BoundConstraint):
         return a1 + (1.0 - a1) * level / (n_levels - 1)
 
     def same_for_all_levels(self, n_levels: int) -> bool:
-        first = self.alpha_of(0, n_levels)
-        return all(self.alpha_of(i, n_levels) == first for i in range(1, n_levels))
+        key = (self.alpha, n_levels)  # (asked every tick; alpha may change online)
+        if self._same_key != key:
+            first = self.alpha_of(0, n_levels)
+            self._same = all(self.alpha_of(i, n_levels) == first for i in range(1, n_levels))
+            self._same_key = key
+        return self._same
 
     def apply(self, state, dt, level, n_levels, lb, ub):
         alpha = self.alpha_of(level, n_levels)
