@@ -221,7 +221,7 @@ def main():
         held = np.array([held_ok(r, x) for x in d["drift"]])
         rest = int(np.sum(d["last_step"] < AT_REST))
         at_best = np.where(ref < SUCCESS, err <= SUCCESS, err <= ref + AT_BEST_MARGIN) & held
-        tag = f"{r.label} {r.name} {getattr(r, 'tag', '')}".strip()
+        tag = f"{r.label}:{getattr(r, 'solver', None) or r.backend} {r.name} {getattr(r, 'tag', '')}".strip()
         local = local_minima(rm, q0, goals, r.name, d["q"])
         at_local = np.where(local < SUCCESS, err <= SUCCESS, err <= local + AT_BEST_MARGIN) & held
         missed = np.flatnonzero(~at_best)
