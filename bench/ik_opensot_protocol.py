@@ -61,6 +61,7 @@ VARIANTS = {  # extra rows: the cascade of QPs (one per level) instead of DAQP's
     "L2/cascade": dict(name="L2", hierarchy="cascade", tag="cascade"),
     "L3/cascade": dict(name="L3", hierarchy="cascade", tag="cascade"),
     "L4/cascade": dict(name="L4", hierarchy="cascade", tag="cascade"),
+    "L1/mu": dict(name="L1", mu=1e-2, tag="mu 1e-2"),
     "L2/mu": dict(name="L2", mu=1e-2, tag="mu 1e-2"),
     "L3/mu": dict(name="L3", mu=1e-2, tag="mu 1e-2"),
     "L4/mu": dict(name="L4", mu=1e-2, tag="mu 1e-2"),
