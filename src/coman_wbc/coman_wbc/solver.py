@@ -186,7 +186,7 @@ class _Level:
         self._below, self._above = self._t[:nv + rows], self._t[nv + rows:]
         self.x = np.zeros(nv)
         self.c = np.zeros(r)  # Abar x*
-        self.res = np.zeros(r)
+        self.res = None  # this level's residual Abar x - bbar: a view the solver sets (its stacked residuals)
         self._Abar_rows = [Abar[sl] for sl in self.slices]  # each task's rows (views)
         self._bbar_rows = [bbar[sl] for sl in self.slices]
         # tasks whose A never changes (identity posture, minimum effort): their rows of Abar are written again
@@ -349,6 +349,13 @@ class HierarchicalSolver:
             r += m
             if m:
                 break_points.append(nv + r)
+        # the levels' residuals, as views of one array (rows as in A_all's task part)
+        self._A_tasks = self.A_all[n_eq + n_gen:]
+        self._res_all = np.zeros(sum(sizes))
+        r = 0
+        for level in self.levels:
+            level.res = self._res_all[r:r + level.m]
+            r += level.m
         # one level is one QP: the cascade's (H = Abar^T Abar + mu I, warm-started) is faster than a hierarchy
         # of one level of soft rows (measured: 25 against 60 us on L1)
         self.daqp_hierarchy = (DaqpHierarchy(nv, n_eq, rows, break_points, s)
@@ -458,10 +465,11 @@ class HierarchicalSolver:
                 x.fill(0.0)
             else:
                 _clip(x, last.lb, last.ub, out=x)
+        if levels:  # every level's residual at x in one product (their res, Abar, bbar are views of these)
+            np.dot(self._A_tasks, x, out=self._res_all)
+            self._res_all -= self._tasks_lo
         for lv, st in zip(levels, statuses):
             if lv.m:
-                np.dot(lv.Abar, x, out=lv.res)
-                lv.res -= lv.bbar
                 st.final_residual = _norm(lv.res)
                 # the last level's own solve is this x when the cascade verified it (its residual was left
                 # for here)
