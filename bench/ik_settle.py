@@ -1,11 +1,12 @@
 """How one IK settles on one goal of OpenSoT's protocol: the chatter damping, the motion and the error over time.
 
     .venv/bin/python bench/ik_settle.py [--stack L4] [--goal 3 | --offset X,Y,Z] [--seed 0] [--dt 0.01]
-                                        [--inactive TASK,...] [--steps 3000] [--windows 20]
+                                        [--inactive TASK,...] [--steps 3000] [--windows 20] [--plot F.png]
 
 The protocol's stacks, goals and dt (bench/ik_opensot_protocol.py); `--offset` instead sets the goal at the
 homing pose's r_wrist position + offset (m), `--dt` another tick (the node's is 0.004), `--inactive` switches
-tasks off (e.g. postural,min_effort: the paper's level 1 alone). Prints the ticks where the chatter damping
+tasks off (e.g. postural,min_effort: the paper's level 1 alone), `--plot` draws the error, the largest joint step
+and the damping of every step over time. Prints the ticks where the chatter damping
 was raised (coman_wbc.solver: a step that the next one undoes), then per window of steps the r_wrist error at
 its start, the largest joint step within it and the largest damping. For a goal out of reach it shows whether
 q_d comes to rest, creeps (a lower level still converging) or cycles (the damping decays, the chatter returns
@@ -39,6 +40,7 @@ def main():
     ap.add_argument("--inactive", default="", help="comma list of tasks to switch off")
     ap.add_argument("--steps", type=int, default=3000)
     ap.add_argument("--windows", type=int, default=20)
+    ap.add_argument("--plot", default="", help="PNG of the error, joint step and damping over time")
     args = ap.parse_args()
     if not 0 <= args.goal < N_GOALS or args.steps < args.windows or args.windows < 1 or not 0 < args.dt <= 0.1:
         ap.error(f"--goal in 0-{N_GOALS - 1}, --steps >= --windows >= 1, 0 < --dt <= 0.1")
@@ -77,7 +79,34 @@ def main():
         w = slice(a, a + size)
         print(f"{a + 1:5d}-{a + size:<5d} {a * args.dt:7.2f} {error[a] * 1e3:9.3f} {step[w].max() * 1e3:14.3f} {damping[w].max():12.2e}")
     print(f"end: error {error[-1] * 1e3:.3f} mm, last step {step[-1] * 1e3:.4f} mrad, damping {damping[-1]:.2e}")
+    if args.plot:
+        plot(args.plot, f"{args.stack}, {what}, dt {args.dt:g} s", args.dt, error, step, damping)
+        print(f"plot: {args.plot}")
     return 0
+
+
+def plot(path: str, title: str, dt: float, error, step, damping) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    t = dt * np.arange(1, len(error) + 1)
+    fig, axes = plt.subplots(3, 1, sharex=True, figsize=(9, 6.5))
+    axes[0].plot(t, error * 1e3)
+    axes[0].set_ylabel("r_wrist error (mm)")
+    axes[0].set_ylim(np.percentile(error * 1e3, 5) - 0.5, np.percentile(error * 1e3, 5) + 1.5)
+    axes[1].semilogy(t, np.maximum(step * 1e3, 1e-4))
+    axes[1].set_ylabel("largest joint step (mrad)")
+    axes[2].semilogy(t, np.maximum(damping, 1e-7))
+    axes[2].set_ylabel("chatter damping")
+    axes[2].set_xlabel("time (s)")
+    axes[0].set_title(title)
+    for ax in axes:
+        ax.grid(True, which="both", alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
 
 
 if __name__ == "__main__":

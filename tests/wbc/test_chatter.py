@@ -32,8 +32,8 @@ def _l4_ik(model, **solver):
     return ik
 
 
-def _run(ik, offset, ticks=1500):
-    """q_d steps of the last 100 ticks (rad, largest joint) and the dampings seen, towards r_wrist + offset."""
+def _run(ik, offset, ticks=1500, last=100):
+    """q_d steps of the last `last` ticks (rad, largest joint) and the dampings seen, towards r_wrist + offset."""
     target = ik.pose("r_wrist").translation + offset
     ik.set_reference("r_wrist", target)
     steps, dampings, q_before = [], [], ik.q.copy()
@@ -41,7 +41,7 @@ def _run(ik, offset, ticks=1500):
         ik.tick(None, DT)
         assert ik.status.ok, ik.status.message
         dampings.append(ik.status.damping)
-        if k >= ticks - 100:
+        if k >= ticks - last:
             steps.append(np.abs(ik.q[7:] - q_before[7:]).max())
         q_before[:] = ik.q
     return np.array(steps), np.array(dampings)
@@ -58,6 +58,17 @@ def test_a_target_out_of_reach_comes_to_rest(model, build):
     rest, dampings = _run(build(model), OUT_OF_REACH)
     assert rest.max() < 1e-3, rest.max()
     assert dampings.max() > 0.0
+
+
+@pytest.mark.parametrize("build", [_paper_ik, _l4_ik], ids=["paper_cascade", "L4_one_call"])
+def test_a_target_out_of_reach_stays_at_rest_without_bursts(model, build):
+    # 20 s at the node's rate. Once the damping decays to the edge of stability, a period-2 mode grows again;
+    # raising the damping only when qdot itself turned back let it reach 0.4-0.6 mrad per tick every 1.3 s
+    # (measured on both stacks); the growth test stops it early (measured: <= 0.06 mrad on the paper's stack,
+    # <= 0.15 on L4 while its postural level still converges)
+    steps, dampings = _run(build(model), OUT_OF_REACH, ticks=5000, last=2500)
+    assert steps.max() < 2.5e-4, steps.max()
+    assert dampings[-2500:].min() > 0.0  # still damped all along: the target is still out of reach
 
 
 def test_reachable_targets_are_never_damped(model):

@@ -24,7 +24,12 @@ turns back within one tick; a target out of reach does: measured on the paper's 
 period-2 cycle through the singular posture at the edge of the workspace, in the level holding the target and,
 through its near-singular directions that its band does not hold, in the levels below). With it q_d comes to
 rest near the target's best reach (< 1 mrad per tick in the test, against 16 mrad); reachable targets and tracking are untouched (nothing
-turns back). The tick's extra damping is `status.damping`; it ends once decayed to 1 % of `chatter_damping`.
+turns back). The decay alone would cycle: once the damping is below the edge of stability the period-2 mode grows
+again, and a reversal of qdot itself is caught only at 0.4-0.6 mrad per tick (measured: a burst every 1.3 s).
+So a growing period-2 oscillation of the change of qdot (CHATTER_GROWTH_TICKS ticks in a row) also raises the
+damping, 1.5x per tick, long before qdot turns back (measured on the paper's stack at 4 ms: q_d then moves at
+most 0.06 mrad per tick, against bursts of 0.6). The tick's extra damping is `status.damping`; it ends
+once decayed to 1 % of `chatter_damping`.
 While it is on, the cascade solves every cycle: DAQP's one-call hierarchy damps far less for the same mu on H
 (measured on an out-of-reach L4: mu = 0.1 on H left q_d flipping by 16 mrad per tick, the cascade 0.8 mrad). Bounds and contacts contain qdot = 0 by
 construction (see constraints), so every level is feasible in exact arithmetic. Solvers still fail on heavily
@@ -67,6 +72,15 @@ _task_gram = Task.gram
 # chatter this is for runs at the velocity limits (4 rad/s)
 CHATTER_MIN_SPEED2 = 1e-2
 CHATTER_OFF = 1e-2  # the chatter damping ends when it has decayed to this fraction of chatter_damping
+# A growing period-2 oscillation: the change of qdot from one tick to the next turns back (cos < -0.5) and is at
+# least as large as the change before, CHATTER_GROWTH_TICKS ticks in a row, above 1e-3 rad/s. That is the
+# instability the damping cures, caught while it is still small: the decaying damping crosses the edge of
+# stability and the mode grows by a few percent per tick (measured on the paper's stack at 4 ms: from 1e-3
+# to 0.5 mrad per tick in about 1 s, before a reversal of qdot itself). A smooth motion, a settling loop (its
+# oscillation shrinks) or a kink in the velocity (one turn of its change) never makes such a run.
+CHATTER_GROWTH_MIN_SPEED2 = 1e-6
+CHATTER_GROWTH_TICKS = 6
+CHATTER_GROWTH_RAISE = 1.5  # the damping's factor at each further tick of such a run
 
 
 @dataclass
@@ -294,6 +308,10 @@ class HierarchicalSolver:
         self.qdot = np.zeros(self.nv)
         self._qdot_before = np.zeros(self.nv)  # the solution before self.qdot (the chatter test)
         self._speed2_before = 0.0  # its squared norm (last tick's ||qdot||^2: not computed twice)
+        self._change = np.zeros(self.nv)  # qdot - qdot_before (the growth test)
+        self._change_before = np.zeros(self.nv)
+        self._change2_before = 0.0
+        self._growing_ticks = 0
         self.damping = 0.0  # the chatter damping, added to mu
         self.status = CycleStatus()
         self.rebuilds = 0
@@ -370,6 +388,9 @@ class HierarchicalSolver:
         self.qdot[:] = 0.0
         self._qdot_before[:] = 0.0
         self._speed2_before = 0.0
+        self._change_before[:] = 0.0
+        self._change2_before = 0.0
+        self._growing_ticks = 0
         for lv in self.levels:
             if lv.backend is not None:
                 lv.backend.reset()
@@ -552,8 +573,19 @@ class HierarchicalSolver:
         n_last, n_before = float(np.dot(last, last)), self._speed2_before
         turned_back = (n_last > CHATTER_MIN_SPEED2 and n_before > CHATTER_MIN_SPEED2
                        and float(np.dot(last, before)) < -0.5 * math.sqrt(n_last * n_before))
+        change, change_before = self._change, self._change_before
+        np.subtract(last, before, out=change)
+        c2, c2_before = float(np.dot(change, change)), self._change2_before
+        growing = (c2_before > CHATTER_GROWTH_MIN_SPEED2 and c2 >= c2_before
+                   and float(np.dot(change, change_before)) < -0.5 * math.sqrt(c2 * c2_before))
+        self._growing_ticks = self._growing_ticks + 1 if growing else 0
+        change_before[...] = change
+        self._change2_before = c2
         if turned_back and s.chatter_damping > 0.0:
             self.damping = min(max(2.0 * self.damping, s.chatter_damping), s.chatter_damping_max)
+        elif self._growing_ticks >= CHATTER_GROWTH_TICKS and s.chatter_damping > 0.0:
+            self.damping = min(max(CHATTER_GROWTH_RAISE * self.damping, s.chatter_damping),
+                               s.chatter_damping_max)
         elif self.damping > 0.0:
             self.damping *= math.exp(-dt / s.chatter_damping_decay_s)
             if self.damping < CHATTER_OFF * s.chatter_damping:
