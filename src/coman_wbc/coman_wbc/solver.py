@@ -579,7 +579,7 @@ class HierarchicalSolver:
         growing = (c2_before > CHATTER_GROWTH_MIN_SPEED2 and c2 >= c2_before
                    and float(np.dot(change, change_before)) < -0.5 * math.sqrt(c2 * c2_before))
         self._growing_ticks = self._growing_ticks + 1 if growing else 0
-        change_before[...] = change
+        self._change, self._change_before = change_before, change  # (this change is the next tick's before)
         self._change2_before = c2
         if turned_back and s.chatter_damping > 0.0:
             self.damping = min(max(2.0 * self.damping, s.chatter_damping), s.chatter_damping_max)
