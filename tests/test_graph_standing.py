@@ -81,7 +81,13 @@ def test_killed_arm_goes_on_damping_within_20ms_and_restart_resumes_without_torq
     assert np.all((cmd_q[first] >= low - 1e-9) & (cmd_q[first] <= high + 1e-9))
     assert np.all(np.abs(cmd_q[new] - cmd_q[first]) < 1e-12)  # and keeps holding it (no IK)
     window = (t >= cmd_t[first] - 0.05) & (t <= cmd_t[first] + 0.5)
-    torque_steps = np.abs(np.diff(tau[window][:, arm], axis=0)).max()
+    # steps between consecutive samples only: across a gap of messages the recorder missed, the ramp's own
+    # slope adds up (once, under load in a fresh clone, this measured 0.6 N m: 75 steps of the 0.2 s ramp's
+    # 8 mN m each, which a recorder starved for 75 ms would see as one step)
+    t_w, tau_w = t[window], tau[window][:, arm]
+    pairs = np.abs(np.diff(t_w) - 0.001) < 1e-6
+    assert pairs.sum() > 100, pairs.sum()
+    torque_steps = np.abs(np.diff(tau_w, axis=0))[pairs].max()
     gravity_scale = np.abs(cmd_tau[-1]).max()
     assert gravity_scale > 0.5  # the arm does need torque: without a ramp the restart would step by this much
     assert torque_steps < 0.1 * gravity_scale
