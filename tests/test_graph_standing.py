@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from coman_bringup.cli import start_robot
+from coman_bringup.fault_test import last_applied_command, steps_per_tick
 from coman_bringup.recorder import Recorder
 from coman_bringup.report import stand_summary
 from coman_bringup.scenario import graph_without, joint_series, limb_series, wait_sim_time
@@ -60,12 +61,8 @@ def test_killed_arm_goes_on_damping_within_20ms_and_restart_resumes_without_torq
     after = (t[1:] > last_command + 1e-9) & consecutive
     first_damped = t[1:][after & on_damping][0]
     # the dying node's last commands may never reach the recorder (a fresh clone under load measured 23 ms from
-    # the last one it got): the bridge applied a command up to the last step where the arm's torque changed
-    # other than by the damping law, as coman fault-test infers it
-    changed = (np.any(np.abs(np.diff(tau[:, arm], axis=0)) > 1e-12, axis=1) & consecutive & ~on_damping
-               & (t[1:] < first_damped))
-    if changed.any():
-        last_command = max(last_command, float(t[1:][changed].max()))
+    # the last one it got): inferred from the applied torques, as coman fault-test does
+    last_command = last_applied_command(t, tau[:, arm], consecutive, on_damping, first_damped, last_command)
     assert first_damped - last_command <= 0.020 + 0.0015
     assert np.all(on_damping[(t[1:] >= first_damped) & consecutive])  # and stays on damping while dead
     summary = stand_summary(recorder, wall_time_s=1.0)
@@ -91,10 +88,9 @@ def test_killed_arm_goes_on_damping_within_20ms_and_restart_resumes_without_torq
     # steps between consecutive samples only: across a gap of messages the recorder missed, the ramp's own
     # slope adds up (once, under load in a fresh clone, this measured 0.6 N m: 75 steps of the 0.2 s ramp's
     # 8 mN m each, which a recorder starved for 75 ms would see as one step)
-    t_w, tau_w = t[window], tau[window][:, arm]
-    pairs = np.abs(np.diff(t_w) - 0.001) < 1e-6
-    assert pairs.sum() > 100, pairs.sum()
-    torque_steps = np.abs(np.diff(tau_w, axis=0))[pairs].max()
+    t_w = t[window]
+    assert (np.abs(np.diff(t_w) - 0.001) < 1e-6).sum() > 100  # enough consecutive samples to judge
+    torque_steps = steps_per_tick(t_w, tau[window][:, arm]).max()
     gravity_scale = np.abs(cmd_tau[-1]).max()
     assert gravity_scale > 0.5  # the arm does need torque: without a ramp the restart would step by this much
     assert torque_steps < 0.1 * gravity_scale

@@ -54,13 +54,22 @@ class IkCycle:
     wrist_speed: float = 0.04  # [m/s] on /cartesian/r_wrist/velocity_reference, alternating direction per cycle
 
 
-def _steps_per_tick(t: np.ndarray, values: np.ndarray, dt: float = 0.001) -> np.ndarray:
+def steps_per_tick(t: np.ndarray, values: np.ndarray, dt: float = 0.001) -> np.ndarray:
     """|values[k+1] - values[k]| where the two samples are one tick apart, else 0: the recorder, like any
     subscriber, may miss messages, and a difference across such a gap is no step (a 0.2 s torque ramp seen over
     a 75 ms gap looks like a 0.6 N m step)."""
     steps = np.abs(np.diff(values, axis=0))
     steps[np.abs(np.diff(t) - dt) >= 1e-6] = 0.0
     return steps
+
+
+def last_applied_command(t, tau, consecutive, on_damping, first_damped: float, last_recorded: float) -> float:
+    """The stamp of a limb's last command the bridge applied before its watchdog damped it: the last step where the
+    limb's torque changed other than by the damping law (the dying node's last commands may never reach the
+    recorder; they die with it), or the last recorded command if later."""
+    changed = (np.any(np.abs(np.diff(tau, axis=0)) > 1e-12, axis=1) & (t[:-1] < first_damped) & consecutive
+               & ~on_damping)
+    return max(last_recorded, float(t[1:][changed].max())) if changed.any() else last_recorded
 
 
 def _stamp(msg) -> float:
@@ -265,13 +274,10 @@ def run_limb_failure(run: FaultRun, limb: str = "right_arm", dead_s: float = 1.0
     # The dying node's last commands may never reach the recorder (they die with it); the bridge applied the last
     # one it got from the step where the arm's torques last changed before damping to the watchdog's expiry.
     if len(damped):
-        before = (t[:-1] < damped[0]) & consecutive
-        changed = np.any(np.abs(np.diff(tau[:, idx], axis=0)) > 1e-12, axis=1) & before & ~on_damping
-        if changed.any():
-            last_command = max(last_command, float(t[1:][changed].max()))
+        last_command = last_applied_command(t, tau[:, idx], consecutive, on_damping, damped[0], last_command)
     first_new = cmd_t[cmd_t > restart_at].min() if (cmd_t > restart_at).any() else np.nan
     window = (t >= first_new - 0.05) & (t <= first_new + 0.5)
-    diffs = _steps_per_tick(t[window], tau[window][:, idx])
+    diffs = steps_per_tick(t[window], tau[window][:, idx])
     steps = diffs.max() if window.sum() > 1 else np.nan
     at, joint = np.unravel_index(int(np.argmax(diffs)), diffs.shape) if window.sum() > 1 else (0, 0)
     return {"limb": limb, "damping_delay_s": float(damped[0] - last_command) if len(damped) else np.nan,
@@ -365,8 +371,8 @@ def run_bridge_restart(run: FaultRun, down_s: float = 2.0, wrist_dx: float = 0.0
         "first_command_vs_measured_rad": hold_error,
         "old_setpoints_vs_new_posture_rad": old_vs_new,
         "ik_first_solution_jump_rad": float(np.abs(first_solution[1:] - start).max()),
-        "max_torque_step_Nm": float(_steps_per_tick(js[js[:, 0] > 0.0, 0], tau).max()),
-        "first_start_max_torque_step_Nm": float(_steps_per_tick(first[:, 0], first[:, effort]).max()),
+        "max_torque_step_Nm": float(steps_per_tick(js[js[:, 0] > 0.0, 0], tau).max()),
+        "first_start_max_torque_step_Nm": float(steps_per_tick(first[:, 0], first[:, effort]).max()),
         "fell": summary["fell"],
         "pelvis_drop_mm": summary["pelvis_height_drop_mm"],
         "new_session_sim_s": summary["sim_time_s"],
