@@ -70,6 +70,7 @@ def test_the_setpoint_stays_finite_inside_the_limits_and_a_rejected_solution_cha
     setpoint = SetpointHold(DESC.limbs[limb], JOINTS, 0.1, lower=DESC.lower[index], upper=DESC.upper[index],
                             velocity_limit=DESC.velocity_limit[index])
     setpoint.start_from_measured(np.array(measured[:len(index)]))  # may lie beyond the limits: clipped
+    clock = -np.inf  # the setpoint's clock: the latest time it took a solution at (it never goes back)
     for names, position, velocity, stamp, now in offers:
         before = setpoint.q_desired.copy(), setpoint.qdot_desired.copy(), setpoint.state
         reason = setpoint.offer(names, position, velocity, now, stamp)
@@ -78,8 +79,10 @@ def test_the_setpoint_stays_finite_inside_the_limits_and_a_rejected_solution_cha
             np.testing.assert_array_equal(setpoint.q_desired, before[0])
             np.testing.assert_array_equal(setpoint.qdot_desired, before[1])
             assert setpoint.state == before[2]
-        elif stamp is not None:
-            assert abs(stamp - now) <= STAMP_TOLERANCE_S
+        else:
+            clock = max(clock, now)
+            if stamp is not None:
+                assert abs(stamp - clock) <= STAMP_TOLERANCE_S
         assert np.isfinite(setpoint.q_desired).all() and np.isfinite(setpoint.qdot_desired).all()
         assert (setpoint.q_desired >= DESC.lower[index] - 1e-6).all()
         assert (setpoint.q_desired <= DESC.upper[index] + 1e-6).all()
@@ -97,7 +100,9 @@ def right_leg():
        force=any_float)
 def test_sensor_samples_far_from_the_robots_time_or_malformed_change_nothing(right_leg, now, offset, quat, force):
     controller = right_leg
+    controller.restart()  # each example a new robot session: its clock starts at `now` (it never goes back)
     controller.step(DESC.home, np.zeros(DESC.n_joints), now)
+    assert controller.now == now
     orientation, stance = controller.gravity.waist_orientation, controller.stance.stance_feet
     stamp = now + offset
     imu_reason = controller.set_base_orientation(quat, stamp)

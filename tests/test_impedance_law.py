@@ -10,7 +10,7 @@ import pytest
 import yaml
 
 from coman_description import LIMBS, load_description
-from coman_impedance.controller import LimbImpedance
+from coman_impedance.controller import SENSOR_STAMP_TOLERANCE_S, LimbImpedance
 from coman_impedance.gains import check_gains, gain_ranges, spectral_radius
 from coman_impedance.gravity import FEET, ContactConsistentGravity, quat_multiply
 from coman_impedance.law import ImpedanceLaw
@@ -113,6 +113,43 @@ def test_malformed_solutions_are_rejected_and_the_last_good_setpoint_kept(corrup
     np.testing.assert_array_equal(setpoint.q_desired, good_q)
     np.testing.assert_array_equal(setpoint.qdot_desired, good_qdot)
 
+
+
+def test_an_earlier_time_neither_restarts_the_timeout_nor_moves_the_blend_until_restart():
+    """A stray time before the latest (an old stamp) reads as the latest: the timeout still counts from the last
+    solution (fires after 0.1 s of robot time, not before, not later) and a blend goes on where it was."""
+    setpoint = make_setpoint(timeout_s=0.1)
+    setpoint.start_from_measured(np.zeros(6))
+    assert setpoint.offer(*limb_solution(0.05), now=5.0) is None
+    setpoint.update_time(5.05)
+    setpoint.update_time(0.5)  # old: before, the timeout counted from 0.5 and fired at once on the next tick
+    setpoint.update_time(5.099)
+    assert setpoint.state == SetpointHold.FOLLOWING
+    setpoint.update_time(1.0)  # old again: before, this reset the timeout to count from 1.0
+    setpoint.update_time(5.101)
+    assert setpoint.state == SetpointHold.HOLDING
+    # a solution offered at an earlier time is taken at the latest one: its timeout counts from 5.101
+    assert setpoint.offer(*limb_solution(0.0), now=2.0) is None
+    setpoint.update_time(5.2)
+    assert setpoint.state == SetpointHold.FOLLOWING
+    setpoint.update_time(5.202)
+    assert setpoint.state == SetpointHold.HOLDING
+    # blend: an earlier time does not move q_desired back towards the held posture
+    blended = SetpointHold(DESC.limbs["left_leg"], DESC.joint_names, 0.1, blend_s=0.5)
+    blended.start_from_measured(np.zeros(6))
+    assert blended.offer(*limb_solution(0.05), now=5.0) is None
+    blended.update_time(5.25)
+    halfway = blended.q_desired.copy()
+    blended.update_time(5.0)
+    np.testing.assert_array_equal(blended.q_desired, halfway)
+    # only a declared restart lets the clock start again from an earlier time
+    setpoint.restart()
+    setpoint.start_from_measured(np.zeros(6))
+    assert setpoint.offer(*limb_solution(0.0), now=0.01) is None
+    setpoint.update_time(0.1)
+    assert setpoint.state == SetpointHold.FOLLOWING
+    setpoint.update_time(0.111)
+    assert setpoint.state == SetpointHold.HOLDING
 
 # ---- stance -------------------------------------------------------------------------------------------------
 def test_stance_has_threshold_and_hysteresis_and_starts_on_both_feet():
@@ -327,6 +364,112 @@ def test_a_limb_restarted_under_a_running_ik_blends_its_solution_in(gravity):
             assert step < bound * jump * 0.004 / blend_s * 5  # one 4 ms solution period of the 0.5 s blend (x5)
             assert step < 0.1 * jump
 
+
+
+class FakeWall:
+    """A wall clock the test moves by hand."""
+
+    def __init__(self):
+        self.t = 100.0
+
+    def __call__(self) -> float:
+        return self.t
+
+
+@pytest.mark.parametrize("applied_value", [40.0, -1e9, float("inf"), float("-inf"), float("nan")])
+def test_the_start_up_ramp_never_commands_beyond_the_effort_limits(gravity, applied_value):
+    """The torque the joints get (/joint_states effort) blended in at a restart is clipped like the law's
+    output: whatever the effort reads, every command of the ramp is within each joint's own limit."""
+    stiffness, damping = config_gains()
+    index = DESC.limb_index("right_arm")
+    limit = DESC.effort_limit[index]
+    applied = np.zeros(DESC.n_joints)
+    applied[index] = applied_value
+    assert not (np.abs(applied[index]) <= limit).all()  # beyond every limit of the arm (or not a number)
+    controller = LimbImpedance("right_arm", stiffness, damping, gravity=gravity, startup_ramp_s=0.2)
+    q, qdot = DESC.home.copy(), np.zeros(DESC.n_joints)
+    taus = np.array([controller.step(q, qdot, 5.0 + 0.001 * k, applied).copy() for k in range(250)])
+    assert np.isfinite(taus).all()
+    assert (np.abs(taus) <= limit).all(), np.abs(taus).max(axis=0) - limit
+    start = np.clip(np.nan_to_num(applied[index], nan=0.0), -limit, limit)
+    np.testing.assert_allclose(taus[0], start, atol=1e-12)  # it starts from the clipped torque (NaN: 0)
+    np.testing.assert_allclose(taus[-1], gravity.compute(q, (False, False))[index], atol=1e-9)  # the law
+
+
+def _stepped(controller, times, q, qdot, applied):
+    return np.array([controller.step(q, qdot, t, applied).copy() for t in times])
+
+
+def test_an_old_joint_state_stamp_changes_neither_the_start_up_ramp_nor_the_timeout(gravity):
+    """A joint state stamped before the latest (a stray or replayed message) moves no clock: the ramp goes on
+    where it was (it used to be cancelled: a torque step) and the solution timeout still counts from the last
+    solution; `clock_rejection` says why. Only restart() lets the clock start again from an earlier stamp."""
+    stiffness, damping = config_gains()
+    index = DESC.limb_index("right_arm")
+    q, qdot = DESC.home.copy(), np.zeros(DESC.n_joints)
+    applied = np.zeros(DESC.n_joints)
+    applied[index] = 0.3
+    wall = FakeWall()
+    controller = LimbImpedance("right_arm", stiffness, damping, gravity=gravity, startup_ramp_s=0.2,
+                               solution_blend_s=0.0, wall_clock=wall)
+    reference = LimbImpedance("right_arm", stiffness, damping, gravity=gravity, startup_ramp_s=0.2,
+                              solution_blend_s=0.0, wall_clock=FakeWall())
+    before = [5.0 + 0.001 * k for k in range(50)]
+    after = [5.05 + 0.001 * k for k in range(100)]
+    np.testing.assert_array_equal(_stepped(controller, before, q, qdot, applied),
+                                  _stepped(reference, before, q, qdot, applied))
+    in_ramp = reference.step(q, qdot, before[-1], applied).copy()  # the torque at the limb's latest time
+    for old in (4.0, 0.0, before[-1] - 1e-6):
+        np.testing.assert_array_equal(controller.step(q, qdot, old, applied), in_ramp)
+        assert controller.now == before[-1] and "before the robot's time" in controller.clock_rejection
+    got = _stepped(controller, after, q, qdot, applied)
+    assert controller.clock_rejection is None
+    np.testing.assert_array_equal(got, _stepped(reference, after, q, qdot, applied))  # the ramp went on
+    law = gravity.compute(q, (False, False))[index]
+    assert np.abs(np.diff(got, axis=0)).max() < 2 * np.abs(law - 0.3).max() * 0.001 / 0.2  # no step
+    # the solution timeout: 0.1 s of robot time after the last solution, whatever older stamps came between
+    names, position, velocity = list(DESC.joint_names), list(DESC.home), [0.01] * DESC.n_joints
+    assert controller.offer_solution(names, position, velocity, stamp=controller.now) is None
+    t_solution = controller.now
+    controller.step(q, qdot, t_solution + 0.05, applied)
+    controller.step(q, qdot, 1.0, applied)  # old
+    controller.step(q, qdot, t_solution + 0.099, applied)
+    assert controller.setpoint.state == SetpointHold.FOLLOWING
+    np.testing.assert_array_equal(controller.setpoint.qdot_desired, 0.01)
+    controller.step(q, qdot, t_solution + 0.101, applied)
+    assert controller.setpoint.state == SetpointHold.HOLDING
+    # a declared robot restart: the earlier clock is taken, the ramp re-armed, the measured posture held
+    controller.restart()
+    controller.step(q + 0.01, qdot, 2.0, applied)
+    assert controller.now == 2.0 and controller.clock_rejection is None
+    np.testing.assert_allclose(controller.step(q + 0.01, qdot, 2.0, applied), 0.3, atol=1e-12)
+    np.testing.assert_array_equal(controller.setpoint.q_desired, (q + 0.01)[index])
+
+
+def test_a_stamp_further_ahead_than_the_robots_clock_can_run_moves_no_clock(gravity):
+    """A stamp far in the future (another clock, a forged message) would otherwise become the limb's time, and
+    every real stamp after it would read as old. It is taken only once the wall time since the last stamp makes
+    it possible (MAX_CLOCK_RATE), as a real jump after a stall of the limb is."""
+    from coman_impedance.controller import MAX_CLOCK_RATE
+
+    stiffness, damping = config_gains()
+    q, qdot = DESC.home.copy(), np.zeros(DESC.n_joints)
+    wall = FakeWall()
+    controller = LimbImpedance("right_arm", stiffness, damping, gravity=gravity, startup_ramp_s=0.0, wall_clock=wall)
+    controller.step(q, qdot, 5.0)
+    names, position, velocity = list(DESC.joint_names), list(DESC.home), [0.01] * DESC.n_joints
+    assert controller.offer_solution(names, position, velocity, stamp=5.0) is None
+    for future in (1e4, 5.0 + SENSOR_STAMP_TOLERANCE_S + 1e-3, float("nan"), float("inf")):
+        controller.step(q, qdot, future)
+        assert controller.now == 5.0 and controller.clock_rejection, future
+    assert controller.setpoint.state == SetpointHold.FOLLOWING  # the future stamp did not time the solution out
+    controller.step(q, qdot, 5.0 + SENSOR_STAMP_TOLERANCE_S)  # within the slack: taken
+    assert controller.now == 5.5 and controller.clock_rejection is None
+    wall.t += 10.0  # the limb stalled 10 s of wall time: the robot may have run up to 50 s meanwhile
+    controller.step(q, qdot, 5.5 + 10.0 * MAX_CLOCK_RATE + SENSOR_STAMP_TOLERANCE_S + 1e-3)
+    assert controller.now == 5.5 and controller.clock_rejection
+    controller.step(q, qdot, 30.0)
+    assert controller.now == 30.0 and controller.clock_rejection is None
 
 # ---- closed loop in MuJoCo ----------------------------------------------------------------------------------
 @pytest.mark.parametrize("damped_arm", [None, "right_arm"])

@@ -1,6 +1,6 @@
 """The `coman` command: start the graph, run the headless demo, report.
 
-  coman up     [--mode realtime|lockstep] [--no-ik] [--viewer] [--cartesian-stiffness]
+  coman up     [--mode paced|realtime|lockstep] [--no-ik] [--viewer] [--cartesian-stiffness]
                                                                   start the graph, show who is alive, Ctrl-C stops
   coman demo   [--video F.mp4] [--bag DIR] [--out DIR] [--no-ik]  the paper's experiment, summary.json + plots
   coman fault-test [--cycles N] [--faults ik,limb,bridge,offboard] IK restarts, a cut link, a failed limb, a
@@ -52,6 +52,52 @@ def _stop_on_signals():
     return stop
 
 
+class _RobotClockWatch:
+    """The robot's clock as `coman up` sees it (/clock, 100 Hz of robot time): the real-time factor per window."""
+
+    def __init__(self, domain: int, log_dir: Path):
+        import rclpy
+        from rosgraph_msgs.msg import Clock
+
+        from coman_bringup.env import apply_to_this_process
+
+        apply_to_this_process(domain, log_dir)
+        self._rclpy = rclpy
+        self.context = rclpy.context.Context()
+        rclpy.init(context=self.context, domain_id=domain, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+        self.node = rclpy.create_node("coman_up", context=self.context, start_parameter_services=False)
+        self.robot_time = None
+        self._window = None  # (wall, robot time) at the start of the current window
+        self.node.create_subscription(Clock, "/clock", self._on_clock, 1)
+        self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+
+    def _on_clock(self, msg) -> None:
+        self.robot_time = msg.clock.sec + 1e-9 * msg.clock.nanosec
+
+    def spin(self, seconds: float) -> None:
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.executor.spin_once(timeout_sec=max(0.0, min(0.1, end - time.monotonic())))
+
+    def report(self) -> str | None:
+        """'robot time, real-time factor' since the last report, None before the robot's clock runs."""
+        if self.robot_time is None:
+            return None
+        now = time.monotonic()
+        if self._window is None or self.robot_time < self._window[1]:  # first sample, or the bridge restarted
+            self._window = (now, self.robot_time)
+            return None
+        wall, robot = now - self._window[0], self.robot_time - self._window[1]
+        self._window = (now, self.robot_time)
+        return f"t = {self.robot_time:.1f} s robot time, real-time factor {robot / wall:.2f}" if wall > 0 else None
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self._rclpy.try_shutdown(context=self.context)
+
+
 def cmd_up(args) -> int:
     from coman_bringup.processes import Graph
 
@@ -62,20 +108,29 @@ def cmd_up(args) -> int:
         start_robot(graph, args.mode, {"viewer": args.viewer}, ik=not args.no_ik)
         if args.cartesian_stiffness:
             graph.add_cartesian_stiffness()
-        print(f"coman up: domain {domain}, logs in {run_dir / 'logs'}  (Ctrl-C stops everything)")
-        last = None
-        while not stop["flag"]:
-            status = graph.status()
-            if status != last:
-                print("  " + "  ".join(f"{n}:{'up' if ok else 'DOWN'}" for n, ok in status.items()), flush=True)
-                last = status
-            if not status["sim_bridge"]:
-                print("coman up: the bridge has stopped; stopping the graph")
-                break
-            if args.restart_ik and "wbc" in status and not status["wbc"]:
-                print("coman up: the IK stopped; restarting it (the robot stands on its impedance nodes)")
-                graph.restart("wbc")
-            time.sleep(0.5)
+        print(f"coman up: {args.mode} mode, domain {domain}, logs in {run_dir / 'logs'}  (Ctrl-C stops everything)")
+        clock = _RobotClockWatch(domain, run_dir / "ros_logs")
+        last, next_report = None, time.monotonic() + args.rtf_period
+        try:
+            while not stop["flag"]:
+                status = graph.status()
+                if status != last:
+                    print("  " + "  ".join(f"{n}:{'up' if ok else 'DOWN'}" for n, ok in status.items()), flush=True)
+                    last = status
+                if not status["sim_bridge"]:
+                    print("coman up: the bridge has stopped; stopping the graph")
+                    break
+                if args.restart_ik and "wbc" in status and not status["wbc"]:
+                    print("coman up: the IK stopped; restarting it (the robot stands on its impedance nodes)")
+                    graph.restart("wbc")
+                clock.spin(0.5)
+                if time.monotonic() >= next_report:
+                    next_report += args.rtf_period
+                    line = clock.report()
+                    if line:
+                        print(f"  {line}", flush=True)
+        finally:
+            clock.close()
         print("coman up: stopping ...")
     print("coman up: all processes stopped")
     return 0
@@ -126,7 +181,10 @@ def main(argv=None) -> int:
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest="command", required=True)
     up = sub.add_parser("up", help="start the bridge and the impedance nodes; Ctrl-C stops them")
-    up.add_argument("--mode", choices=("realtime", "lockstep"), default="realtime")
+    up.add_argument("--mode", choices=("paced", "realtime", "lockstep"), default="paced",
+                    help="paced (default): wall-clock pace, robot time waits for a slow host; realtime: "
+                         "hardware-like timing; lockstep: each step waits for every limb (reproducible)")
+    up.add_argument("--rtf-period", type=float, default=5.0, help="print the real-time factor this often [s]")
     up.add_argument("--viewer", action="store_true", help="open the MuJoCo viewer (needs a desktop)")
     up.add_argument("--no-ik", action="store_true", help="the robot only: bridge and impedance nodes")
     up.add_argument("--restart-ik", action="store_true", help="restart the IK whenever it dies")

@@ -1,6 +1,9 @@
 """Record what a user of the graph can see (topics), in the coman process, for summaries and plots.
 
 Runs an rclpy node on its own executor thread. Only reads topics: like any user, it never reaches into a node.
+The control-rate topics (1 kHz: joint states, odometry, F/T, the limbs' commands; the IK's solutions) are taken
+as serialized bytes and decoded by coman_ros.cdr: typed, their deserialisation alone (~100 us per message, ten
+topics at 1 kHz) took more than a core of the two the graph runs on.
 """
 from __future__ import annotations
 
@@ -17,6 +20,7 @@ from std_msgs.msg import Float64MultiArray
 
 from coman_bringup.background import BackgroundNode
 from coman_description import LIMBS, load_description
+from coman_ros.cdr import CdrError, JointStateDecoder, decode_odometry, decode_wrench_stamped
 
 
 IK_TASK_TOPICS = ("l_wrist", "r_wrist", "l_sole", "r_sole", "com")  # /cartesian/<task>/... of wbc_node
@@ -50,17 +54,20 @@ class Recorder(BackgroundNode):
         self.series: dict[str, list] = {}
         self.latest_joint_stamp = -1.0
         qos = QoSProfile(depth=10)
-        self.node.create_subscription(JointState, "/joint_states", self._on_joint_states, qos)
-        self.node.create_subscription(Odometry, "/ground_truth/odom", self._on_odom, qos)
+        self.malformed = 0
+        self._decoders = {}  # per topic: the decoder keeps that topic's joint names parsed once
+        self._subscribe_raw(JointState, "/joint_states", self._on_joint_states, qos)
+        self.node.create_subscription(Odometry, "/ground_truth/odom", self._decoding(decode_odometry, self._on_odom),
+                                      qos, raw=True)
         for ft in ("l_ankle", "r_ankle"):
-            self.node.create_subscription(WrenchStamped, f"/ft/{ft}", lambda m, k=ft: self._on_ft(k, m), qos)
+            self.node.create_subscription(WrenchStamped, f"/ft/{ft}", self._decoding(
+                decode_wrench_stamped, lambda m, k=ft: self._on_ft(k, m)), qos, raw=True)
         for limb in LIMBS:
-            self.node.create_subscription(JointState, f"/impedance/{limb}/command",
-                                          lambda m, k=limb: self._on_limb(k, m), qos)
+            self._subscribe_raw(JointState, f"/impedance/{limb}/command", lambda m, k=limb: self._on_limb(k, m), qos)
         self.latest: dict[str, object] = {}
         self.solution_arrivals: list[float] = []
         if ik_topics:
-            self.node.create_subscription(JointState, "/cartesian/solution", self._on_solution, qos)
+            self._subscribe_raw(JointState, "/cartesian/solution", self._on_solution, qos)
             self.node.create_subscription(PointStamped, "/cartesian/com_position", self._on_com, qos)
             self.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, qos)
             for task in IK_TASK_TOPICS:
@@ -70,29 +77,43 @@ class Recorder(BackgroundNode):
                                               lambda m, k=task: self._on_reference(k, m), qos)
         self.start_spinning()
 
+    def _subscribe_raw(self, msg_type, topic: str, callback, qos) -> None:
+        """A JointState topic taken as bytes, `callback` called with its decoded view (coman_ros.cdr)."""
+        decoder = self._decoders[topic] = JointStateDecoder()
+        self.node.create_subscription(msg_type, topic, self._decoding(decoder.decode, callback), qos, raw=True)
+
+    def _decoding(self, decode, callback):
+        """A raw callback: malformed bytes (a fuzzer's) are counted in `malformed` and not recorded."""
+        def on_bytes(data):
+            try:
+                msg = decode(data)
+            except CdrError:
+                self.malformed += 1
+                return
+            callback(msg)
+        return on_bytes
+
     def _append(self, key, row):
         with self._lock:
             self.series.setdefault(key, []).append(row)
 
-    def _on_joint_states(self, msg: JointState):
+    def _on_joint_states(self, msg):
         t = stamp_s(msg)
         self.latest_joint_stamp = t
         n = self.desc.n_joints
         if len(msg.position) == n and len(msg.velocity) == n and len(msg.effort) == n:  # rows of one width
             self._append("joint_states", np.concatenate(([t], msg.position, msg.velocity, msg.effort)))
 
-    def _on_odom(self, msg: Odometry):
-        p, o = msg.pose.pose.position, msg.pose.pose.orientation
-        self._append("odom", np.array([stamp_s(msg), p.x, p.y, p.z, o.x, o.y, o.z, o.w]))
+    def _on_odom(self, msg):
+        self._append("odom", np.concatenate(([stamp_s(msg)], msg.position, msg.orientation)))  # x y z, qx qy qz qw
 
-    def _on_ft(self, key, msg: WrenchStamped):
-        f, tq = msg.wrench.force, msg.wrench.torque
-        self._append(f"ft_{key}", np.array([stamp_s(msg), f.x, f.y, f.z, tq.x, tq.y, tq.z]))
+    def _on_ft(self, key, msg):
+        self._append(f"ft_{key}", np.concatenate(([stamp_s(msg)], msg.force, msg.torque)))
 
-    def _on_limb(self, limb, msg: JointState):
+    def _on_limb(self, limb, msg):
         self._append(f"limb_{limb}", np.concatenate(([stamp_s(msg)], msg.position, msg.effort)))
 
-    def _on_solution(self, msg: JointState):
+    def _on_solution(self, msg):
         self.latest["solution"] = msg
         if len(msg.position) == self.desc.n_joints:
             with self._lock:

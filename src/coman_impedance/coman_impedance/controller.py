@@ -4,6 +4,8 @@ ROS-free: the node feeds it decoded messages, the closed-loop test feeds it simu
 """
 from __future__ import annotations
 
+import math
+import time
 from collections.abc import Mapping
 
 import numpy as np
@@ -22,6 +24,12 @@ NO_CONTACT = (False,) * len(FEET)
 # Not tighter: in realtime mode on a loaded machine a limb handles its joint states up to ~0.15 s late (measured)
 # while the newest sensor sample is current.
 SENSOR_STAMP_TOLERANCE_S = 0.5
+# The limb's clock (the stamps of the joint states it steps on) never goes back and never runs faster than the
+# robot's clock can, as wbc_node's: a stamp older than the clock, or further ahead of it than
+# SENSOR_STAMP_TOLERANCE_S + MAX_CLOCK_RATE x the wall time since it last took a stamp, is not the robot's time
+# (a stray, replayed or forged message) and moves no clock. Only restart() (the node's declared robot restart)
+# lets the clock start again from an earlier stamp.
+MAX_CLOCK_RATE = 5.0
 
 
 class LimbImpedance:
@@ -34,7 +42,8 @@ class LimbImpedance:
     def __init__(self, limb: str, stiffness: Mapping[str, float], damping: Mapping[str, float], *,
                  gravity_compensation: bool = True, contact_force_threshold: float = 40.0,
                  contact_force_hysteresis: float = 20.0, setpoint_timeout_s: float = 0.1, startup_ramp_s: float = 0.2,
-                 gain_ramp_s: float = 0.5, solution_blend_s: float = 0.5, gravity=None):
+                 gain_ramp_s: float = 0.5, solution_blend_s: float = 0.5, gravity=None, wall_clock=time.monotonic):
+        """`wall_clock`: seconds of wall time (time.monotonic; a test's fake clock), for the clock's rate bound."""
         desc = load_description()
         self.limb = limb
         self.joint_names = desc.limbs[limb]
@@ -53,7 +62,10 @@ class LimbImpedance:
         self.q = np.zeros(n)
         self.qdot = np.zeros(n)
         self.tau_gravity = np.zeros(n)
-        self.now = 0.0
+        self.now = 0.0  # the limb's clock: the robot time of the latest joint state it took (s)
+        self._wall_clock = wall_clock
+        self._clock_wall: float | None = None  # wall time the clock last took a stamp; None: takes the next stamp as is
+        self.clock_rejection: str | None = None  # why the last step's stamp moved no clock (None: it did)
         # Torque ramp-in at start (e.g. a restart while the bridge's watchdog damps this limb): blend from the
         # torque the joints were getting to the law's, so the motor torque is continuous, not a step of g(q).
         # Not at robot time 0: the simulation is held in its start posture until every limb answers, so there
@@ -62,12 +74,36 @@ class LimbImpedance:
         self._start_time: float | None = None
         self._tau_at_start = np.zeros(n)
         self._tau = np.zeros(n)
+        self._effort_limit = self.law.effort_limit
+        self._lowest = -self._effort_limit
 
     def restart(self) -> None:
         """A new robot session: start again as at the node's start (hold the measured posture; the torque ramp
-        re-armed, which a restart from robot time 0 skips, as a first start does)."""
+        re-armed, which a restart from robot time 0 skips, as a first start does; the clock takes the next stamp,
+        earlier or not)."""
         self.setpoint.restart()
         self._start_time = None
+        self._clock_wall = None
+
+    def _advance_clock(self, stamp: float) -> None:
+        """Move the limb's clock to `stamp` if it can be the robot's time (see MAX_CLOCK_RATE), else keep it and
+        say why in `clock_rejection`."""
+        wall = self._wall_clock()
+        if not math.isfinite(stamp):
+            self.clock_rejection = f"stamped {stamp}: not a time"
+            return
+        if self._clock_wall is None:
+            self.now, self._clock_wall, self.clock_rejection = stamp, wall, None
+            return
+        if stamp < self.now:
+            self.clock_rejection = f"stamped {stamp:.3f} s, before the robot's time {self.now:.3f} s"
+            return
+        bound = SENSOR_STAMP_TOLERANCE_S + MAX_CLOCK_RATE * (wall - self._clock_wall)
+        if stamp - self.now > bound:
+            self.clock_rejection = (f"stamped {stamp:.3f} s, {stamp - self.now:.3f} s after the robot's time "
+                                    f"{self.now:.3f} s (at most {bound:.3f} s): not the robot's clock")
+            return
+        self.now, self._clock_wall, self.clock_rejection = stamp, wall, None
 
     def set_gains(self, stiffness=None, damping=None) -> None:
         """New gains for the limb's joints (arrays in `joint_names` order, None = keep), reached over
@@ -94,13 +130,21 @@ class LimbImpedance:
         """The limb's torque for the robot's measured joints (29, project order) at robot time `now`.
 
         `tau_applied_robot` (29): the torque the joints are getting now (/joint_states effort); the first call
-        records it and the output ramps from it to the law over `startup_ramp_s`.
+        records it (clipped to the effort limits; NaN read as 0) and the output ramps from it to the law over
+        `startup_ramp_s`. The output is always within the effort limits.
+
+        A `now` that cannot be the robot's time (older than the limb's clock, or too far ahead: `_advance_clock`)
+        moves no clock (setpoint timeout, blends, ramps): the torque is the law's for the state given, at the
+        limb's own time `self.now`, and `clock_rejection` says why.
         """
-        self.now = now
+        self._advance_clock(float(now))
+        now = self.now
         if self._start_time is None:
             self._start_time = now if (now > 0.0 and tau_applied_robot is not None) else -np.inf
             if tau_applied_robot is not None:
                 np.take(tau_applied_robot, self._index, out=self._tau_at_start)
+                np.nan_to_num(self._tau_at_start, copy=False, nan=0.0)
+                np.clip(self._tau_at_start, self._lowest, self._effort_limit, out=self._tau_at_start)
         np.take(q_robot, self._index, out=self.q)
         np.take(qdot_robot, self._index, out=self.qdot)
         self.setpoint.start_from_measured(self.q)
@@ -113,13 +157,12 @@ class LimbImpedance:
             self.tau_gravity[:] = 0.0
         tau = self.law.compute(self.q, self.qdot, self.setpoint.q_desired, self.setpoint.qdot_desired,
                                self.tau_gravity)
-        elapsed = now - self._start_time
+        elapsed = now - self._start_time  # >= 0: the clock never goes back without restart()
         if elapsed < self.startup_ramp_s:
-            if elapsed < 0.0:  # the robot's clock went back (a new simulation): no ramp
-                self._start_time = -np.inf
-                return tau
             s = elapsed / self.startup_ramp_s
             np.multiply(tau, s, out=self._tau)
             self._tau += (1.0 - s) * self._tau_at_start
+            # the law's saturation: both ends are within the limits, the rounding of the blend need not be
+            np.clip(self._tau, self._lowest, self._effort_limit, out=self._tau)
             return self._tau
         return tau

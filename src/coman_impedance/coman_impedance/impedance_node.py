@@ -2,7 +2,8 @@
 
 Thin adapter around `coman_impedance.controller.LimbImpedance`: parameters in, messages to numpy and back.
 Topics and QoS are those of docs/interfaces.md; the command answering a joint state carries its stamp (the
-bridge's lockstep protocol matches on it).
+bridge's lockstep and paced protocols match on it). The control-rate topics are read and written as serialized
+bytes (coman_ros.cdr, coman_ros.loop): /joint_states drives the loop, the others are sampled at its tick.
 """
 from __future__ import annotations
 
@@ -24,7 +25,9 @@ from coman_impedance.gravity import FEET
 from coman_impedance.profiles import NOMINAL, load_profiles
 from coman_impedance.setpoint import SetpointHold
 from coman_impedance.stance import FOOT_FT_SENSORS
-from coman_ros.joint_state import JointStateReader, make_joint_state
+from coman_ros.cdr import CdrError, JointStateDecoder, JointStateEncoder, decode_imu, decode_wrench_stamped
+from coman_ros.joint_state import JointStateReader
+from coman_ros.loop import run_on_input
 from coman_ros.params import check_choice, declare
 from coman_ros.robot_clock import RobotClock
 from coman_ros.run import run_node
@@ -99,28 +102,32 @@ class ImpedanceNode(Node):
                 raise SystemExit(f"gain_profile {profile}: {result.reason}")
 
         self._joint_states = JointStateReader(desc.joint_names, fields=("position", "velocity", "effort"))
-        self._command = make_joint_state(joints)
+        self._command = JointStateEncoder(joints)
         self._setpoint_state = self.controller.setpoint.state
         self._robot_clock = RobotClock()
         self.create_timer(0.25, self._check_silence)
         self._publisher = self.create_publisher(JointState, f"/impedance/{limb}/command", QOS)
-        self.create_subscription(JointState, "/joint_states", self._on_joint_state, QOS)
-        # Everything else is sampled by the control tick (each /joint_states): no callback per message, so a
-        # flood of any of them costs one take per tick (coman_ros.sampled).
+        # /joint_states drives the loop (coman_ros.loop); everything else is sampled by the control tick: no
+        # callback per message, so a flood of any of them costs one take per tick (coman_ros.sampled).
         # The sensors keep two samples, read in order: the bridge publishes them every step, so with one a sample
         # from anyone else (a bad one, which must be refused and logged) would mostly be replaced before the tick.
         self._sampler = InputSampler(self)
-        self._solution_input = self._sampler.subscribe(JointState, "/cartesian/solution", QOS)
-        self._imu_input = self._sampler.subscribe(Imu, "/imu/data", SENSOR_QOS)
+        self.joint_states_input = self._sampler.subscribe(JointState, "/joint_states", QOS, raw=True)
+        self._joint_states_decoder = JointStateDecoder()
+        self._solution_input = self._sampler.subscribe(JointState, "/cartesian/solution", QOS, raw=True)
+        self._solution_decoder = JointStateDecoder()
+        self._imu_input = self._sampler.subscribe(Imu, "/imu/data", SENSOR_QOS, raw=True)
         # only the legs' gravity torques depend on which feet carry the robot
-        self._foot_inputs = [self._sampler.subscribe(WrenchStamped, f"/ft/{FOOT_FT_SENSORS[name]}", SENSOR_QOS)
+        self._foot_inputs = [self._sampler.subscribe(WrenchStamped, f"/ft/{FOOT_FT_SENSORS[name]}", SENSOR_QOS,
+                                                     raw=True)
                              for name in FEET] if self.controller.uses_contacts else []
         self.get_logger().info(
             f"{limb}: joint impedance on {', '.join(joints)}; gravity compensation "
             f"{'on' if gravity_compensation else 'off'}; publishing /impedance/{limb}/command")
 
     def _declare_gain(self, kind: str, joint: str) -> float:
-        """A gain has no safe default for every joint: it must come from the parameters file."""
+        """A gain has no safe default for every joint: from the parameters (--params-file, -p), else from the
+        installed config/impedance.yaml (share/coman_impedance/config; the checkout's config/ in development)."""
         stiffness_range, damping_range = gain_ranges(self._armature[joint])
         low, high = stiffness_range if kind == "stiffness" else damping_range
         unit = "N m/rad" if kind == "stiffness" else "N m s/rad"
@@ -132,8 +139,35 @@ class ImpedanceNode(Node):
         try:
             return float(self.get_parameter(name).value)
         except ParameterUninitializedException:
-            raise SystemExit(f"parameter {name} is not set: start the node with --params-file "
-                             f"config/impedance.yaml") from None
+            pass
+        path, defaults = self._default_gains()
+        if name not in defaults:
+            raise SystemExit(f"parameter {name} is not set, and not in {path}: give it with -p {name}:=<value> "
+                             f"or --params-file") from None
+        try:
+            result = self.set_parameters([Parameter(name, value=float(defaults[name]))])[0]
+        except (TypeError, ValueError) as err:
+            raise SystemExit(f"parameter {name} in {path}: {err}") from None
+        if not result.successful:
+            raise SystemExit(f"parameter {name} in {path}: {result.reason}")
+        return float(defaults[name])
+
+    def _default_gains(self) -> tuple[str, dict]:
+        """(where, {name: value}): what the installed config/impedance.yaml gives this node, read once."""
+        if getattr(self, "_gain_defaults", None) is None:
+            from coman_ros.config import config_dir, node_parameters
+
+            try:
+                path = config_dir("coman_impedance") / "impedance.yaml"
+            except LookupError:  # ament_index_python's PackageNotFoundError: not installed, no checkout
+                self._gain_defaults = ("share/coman_impedance/config/impedance.yaml (package coman_impedance not "
+                                       "found on AMENT_PREFIX_PATH)", {})
+            else:
+                try:
+                    self._gain_defaults = (str(path), node_parameters(path, self.get_fully_qualified_name()))
+                except (OSError, ValueError) as err:
+                    self._gain_defaults = (f"{path} ({err})", {})
+        return self._gain_defaults
 
     def _expand_profile(self, params):
         """gain_profile := P becomes P's gains for this limb's joints, in the same (atomic) change; gains named
@@ -201,16 +235,23 @@ class ImpedanceNode(Node):
     def _take_inputs(self) -> None:
         """The sampled inputs since the last tick (the newest solution; the sensors' samples in order), in the
         order the controller needs them."""
-        for solution in self._solution_input.queued():  # (depth 1: the newest)
-            self._on_solution(solution)
-        for imu in self._imu_input.queued():
-            self._on_imu(imu)
+        data = self._solution_input.take()  # (depth 1: the newest)
+        if data is not None:
+            self._on_solution(data)
+        for data in self._imu_input.queued():
+            self._on_imu(data)
         for foot, sampled in enumerate(self._foot_inputs):
-            for wrench in sampled.queued():
-                self._on_foot_wrench(foot, wrench)
+            for data in sampled.queued():
+                self._on_foot_wrench(foot, data)
 
-    def _on_joint_state(self, msg: JointState) -> None:
+    def on_joint_state_bytes(self, data: bytes) -> None:
+        """One /joint_states (serialized): the sampled inputs, then the law, then the command."""
         self._take_inputs()
+        try:
+            msg = self._joint_states_decoder.decode(data)
+        except CdrError as err:
+            self._warn.warn("joint_states", f"/joint_states rejected: malformed ({err}); no command for this one")
+            return
         reason = self._joint_states.read(msg)
         if reason:
             self._warn.warn("joint_states", f"/joint_states rejected: {reason}; no command for this one")
@@ -225,11 +266,11 @@ class ImpedanceNode(Node):
             self._warn.warn("nan", f"non-finite torque {tau.tolist()}; command withheld")
             return
         command = self._command
-        command.header.stamp = stamp
-        command.position = controller.setpoint.q_desired
-        command.velocity = controller.setpoint.qdot_desired
-        command.effort = tau
-        self._publisher.publish(command)
+        command.set_stamp_parts(stamp.sec, stamp.nanosec)
+        np.copyto(command.position, controller.setpoint.q_desired)
+        np.copyto(command.velocity, controller.setpoint.qdot_desired)
+        np.copyto(command.effort, tau)
+        self._publisher.publish(command.data())
         if controller.setpoint.state != self._setpoint_state:
             self._log_setpoint_change(controller.setpoint.state)
 
@@ -261,27 +302,42 @@ class ImpedanceNode(Node):
         }
         self.get_logger().info(messages[state])
 
-    def _on_solution(self, msg: JointState) -> None:
+    def _on_solution(self, data: bytes) -> None:
+        try:
+            msg = self._solution_decoder.decode(data)
+        except CdrError as err:
+            self._warn.warn("solution", f"/cartesian/solution rejected: malformed ({err}); keeping the last setpoint")
+            return
         reason = self.controller.offer_solution(msg.name, msg.position, msg.velocity, _stamp_s(msg.header.stamp))
         if reason:
             self._warn.warn("solution", f"/cartesian/solution rejected: {reason}; keeping the last setpoint")
         elif self.controller.setpoint.state != self._setpoint_state:
             self._log_setpoint_change(self.controller.setpoint.state)
 
-    def _on_imu(self, msg: Imu) -> None:
-        o = msg.orientation
-        reason = self.controller.set_base_orientation((o.x, o.y, o.z, o.w), _stamp_s(msg.header.stamp))
+    def _on_imu(self, data: bytes) -> None:
+        try:
+            msg = decode_imu(data)
+        except CdrError as err:
+            self._warn.warn("imu", f"/imu/data rejected: malformed ({err}); keeping the last orientation")
+            return
+        reason = self.controller.set_base_orientation(msg.orientation, _stamp_s(msg.header.stamp))  # x y z w
         if reason:
             self._warn.warn("imu", f"/imu/data rejected: {reason}; keeping the last orientation")
 
-    def _on_foot_wrench(self, foot: int, msg: WrenchStamped) -> None:
-        reason = self.controller.set_foot_force(foot, msg.wrench.force.z, _stamp_s(msg.header.stamp))
+    def _on_foot_wrench(self, foot: int, data: bytes) -> None:
+        try:
+            msg = decode_wrench_stamped(data)
+        except CdrError as err:
+            self._warn.warn(f"ft{foot}", f"/ft/{FOOT_FT_SENSORS[FEET[foot]]} rejected: malformed ({err})")
+            return
+        reason = self.controller.set_foot_force(foot, float(msg.force[2]), _stamp_s(msg.header.stamp))
         if reason:
             self._warn.warn(f"ft{foot}", f"/ft/{FOOT_FT_SENSORS[FEET[foot]]} rejected: {reason}")
 
 
 def main(args=None) -> int:
-    return run_node(ImpedanceNode, args)
+    return run_node(ImpedanceNode, args, loop=lambda node, executor, stop: run_on_input(
+        node, executor, stop, node.joint_states_input, node.on_joint_state_bytes))
 
 
 if __name__ == "__main__":

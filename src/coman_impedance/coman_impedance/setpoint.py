@@ -13,6 +13,9 @@
   arm was before, so taking it at once is a torque step of Kq times the sag (0.8-4.4 N m measured on an arm).
 - When solutions stop for longer than `timeout_s` of the robot's time, qdot_desired drops to zero and
   q_desired stays where it is, indefinitely: nothing integrates, so nothing drifts.
+- Its clock (the robot times given to `update_time` and `offer`) never goes back: an earlier time (a stray or
+  replayed message) is read as the latest one, so it neither restarts the timeout nor moves a blend. Only
+  `restart()` (a new robot session) lets the clock start again from an earlier time.
 """
 from __future__ import annotations
 
@@ -51,6 +54,7 @@ class SetpointHold:
         self._target_qdot = np.zeros(n)
         self.state = self.WAITING
         self._solution_time = 0.0
+        self._now = -np.inf  # the latest robot time seen (update_time, offer)
         self._cached_names: list | None = None
         self._cached_slots: np.ndarray | None = None  # this limb's joint k is at message index _cached_slots[k]
 
@@ -64,13 +68,20 @@ class SetpointHold:
         """A new robot session (the robot restarted): forget the setpoint, hold the next measured posture."""
         self.qdot_desired[:] = 0.0
         self._solution_time = 0.0
+        self._now = -np.inf
         self._blend_start = None
         self.state = self.WAITING
 
+    def _clock(self, now: float) -> float:
+        """The setpoint's clock after seeing robot time `now`: the latest time seen (never earlier)."""
+        if now > self._now:
+            self._now = float(now)
+        return self._now
+
     def update_time(self, now: float) -> None:
-        """Advance to the robot's time `now` (s): a solution older than the timeout stops moving the setpoint."""
-        if now < self._solution_time:  # the clock restarted (a new simulation): count from here
-            self._solution_time = now
+        """Advance to the robot's time `now` (s): a solution older than the timeout stops moving the setpoint.
+        An earlier `now` than one seen before changes nothing (the clock never goes back without restart())."""
+        now = self._clock(now)
         if self._blend_start is not None:
             self._blend(now)
         if self.state == self.FOLLOWING and now - self._solution_time > self.timeout_s:
@@ -79,8 +90,9 @@ class SetpointHold:
             self.state = self.HOLDING
 
     def offer(self, names, position, velocity, now: float, stamp: float | None = None) -> str | None:
-        """Take a solution stamped `stamp` (s, None: not checked) received at robot time `now`; returns None, or
-        why it was rejected (setpoint kept)."""
+        """Take a solution stamped `stamp` (s, None: not checked) received at robot time `now` (an earlier time
+        than one seen before reads as that one); returns None, or why it was rejected (setpoint kept)."""
+        now = max(float(now), self._now) if np.isfinite(now) else self._now
         n_names = len(names)
         if len(position) != n_names:
             return f"position has {len(position)} values for {n_names} names"
@@ -108,6 +120,7 @@ class SetpointHold:
             return f"velocity {qdot_limb[k]:.6g} of {self.joint_names[k]} exceeds its limit {self._velocity_limit[k]:.6g}"
         if stamp is not None and abs(stamp - now) > STAMP_TOLERANCE_S:
             return f"stamped {stamp:.3f} s, more than {STAMP_TOLERANCE_S:g} s from the robot's time {now:.3f} s"
+        now = self._clock(now)
         if self.state == self.MEASURED and self.blend_s > 0.0:
             np.copyto(self._blend_from, self.q_desired)
             self._blend_start = now

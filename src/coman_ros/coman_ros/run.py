@@ -1,13 +1,48 @@
-"""Run one node in its own process: EventsExecutor by default, clean exit on SIGINT/SIGTERM."""
+"""Run one node in its own process: its loop until SIGINT or SIGTERM, then a clean exit with status 0.
+
+Signals: rclpy's own handlers are not installed. Python's default SIGINT handler raises KeyboardInterrupt
+wherever the main thread is, including inside a Python callback that C++ is running (an executor's dispatch, a
+pybind11 call), and an exception there aborts the process ("terminate called after throwing an instance of
+'pybind11::error_already_set'"): that is what a Ctrl-C in the terminal of `ros2 launch` did to the limbs. Here a
+signal only sets `StopRequest.requested`; every loop waits with a bounded timeout and checks it, then the node
+is closed and destroyed in order. A second signal while closing is ignored the same way.
+"""
 from __future__ import annotations
 
 import gc
 import os
+import signal
 import sys
 from typing import Callable
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.signals import SignalHandlerOptions
+
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
+class StopRequest:
+    """Set by SIGINT/SIGTERM (or `request()`); loops poll `requested` between bounded waits."""
+
+    def __init__(self):
+        self.requested = False
+        self.signal: int | None = None
+
+    def install(self) -> "StopRequest":
+        for signum in STOP_SIGNALS:
+            signal.signal(signum, self._on_signal)
+        return self
+
+    def _on_signal(self, signum, _frame) -> None:
+        self.requested = True
+        self.signal = self.signal or signum
+
+    def request(self) -> None:
+        self.requested = True
+
+    def __bool__(self) -> bool:
+        return self.requested
 
 
 def make_executor(context=None):
@@ -22,37 +57,48 @@ def make_executor(context=None):
     return EventsExecutor(context=context)
 
 
+def spin_until_stopped(node, executor, stop: StopRequest) -> None:
+    """The loop of a node without a control loop of its own: the executor dispatches everything.
+
+    Not executor.spin(): in rclpy 7.1.6 (pip) EventsExecutor.spin() busy-loops on a core without ever dispatching
+    a callback and ignores shutdown; spin_once() with a timeout works and idles at ~0 CPU."""
+    while not stop.requested and rclpy.ok(context=node.context):
+        executor.spin_once(timeout_sec=0.1)
+
+
 def run_node(factory: Callable[[], "rclpy.node.Node"], args=None,
-             loop: Callable[["rclpy.node.Node", object], None] | None = None) -> int:
-    """Create the node, spin it (or run `loop(node, executor)`) until shutdown, and tear down without a traceback
-    on SIGINT/SIGTERM."""
-    rclpy.init(args=sys.argv if args is None else args)
-    node = None
+             loop: Callable[["rclpy.node.Node", object, StopRequest], None] | None = None) -> int:
+    """Create the node, run `loop(node, executor, stop)` (default: spin_until_stopped) until a stop signal, and
+    tear down in order; 0 on a stop by signal."""
+    stop = StopRequest().install()
+    rclpy.init(args=sys.argv if args is None else args, signal_handler_options=SignalHandlerOptions.NO)
+    node = executor = None
     try:
         node = factory()
         executor = make_executor()
         executor.add_node(node)
         gc.collect()
         gc.freeze()  # start-up objects never need collecting again: shorter GC pauses in the loop
-        if loop is not None:
-            loop(node, executor)
-        else:
-            # Not executor.spin(): in rclpy 7.1.6 (pip) EventsExecutor.spin() busy-loops on a core without ever
-            # dispatching a callback and ignores shutdown; spin_once() with a timeout works and idles at ~0 CPU.
-            while rclpy.ok():
-                executor.spin_once(timeout_sec=0.1)
-    except (KeyboardInterrupt, ExternalShutdownException):
+        (loop or spin_until_stopped)(node, executor, stop)
+    except ExternalShutdownException:
         pass
+    except SystemExit:
+        raise
     except Exception:
-        if rclpy.ok():
+        if rclpy.ok() and not stop.requested:
             raise
-        # SIGTERM shut the context down in the middle of a callback, whose publish then failed ("publisher's
+        # the context was shut down in the middle of a callback, whose publish then failed ("publisher's
         # context is invalid"): that is the stop it asked for, not a crash
     finally:
         if node is not None:
             close = getattr(node, "close", None)
             if close is not None:
                 close()
+        if executor is not None:
+            executor.shutdown()
+        if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
+        gc.unfreeze()  # let the interpreter's exit collect what start-up made (frozen objects are reported leaked)
+        gc.collect()
     return 0

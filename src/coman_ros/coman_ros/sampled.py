@@ -12,8 +12,14 @@ takes per tick.
 
 The subscriptions belong to a second node of the same process (`<node>_sampled`, same namespace, no parameter
 services, no rosout) that no executor spins: an executor waits on every subscription of the nodes it spins, so
-a subscription of the main node could not stay out of it. rclpy has no public "take" on a subscription; the one
-used here is the one rclpy's own executors call (`Subscription.handle.take_message`).
+a subscription of the main node could not stay out of it. Its name is given as a remap of its own (node-local
+arguments win over the process's): `-r __node:=X` on the command line renames every node of the process, and the
+helper would otherwise carry the main node's name (two nodes of one name in `ros2 node list`). Topic remaps of
+the command line still apply to its subscriptions.
+
+The control-rate inputs are taken raw (`raw=True`): the serialized CDR bytes, decoded by coman_ros.cdr (a typed
+take costs ~128 us for a 29-joint JointState, a raw one ~20 us). rclpy has no public "take" on a subscription;
+the one used here is the one rclpy's own executors call (`Subscription.handle.take_message`).
 """
 from __future__ import annotations
 
@@ -23,32 +29,41 @@ from rclpy.qos import QoSProfile
 
 class SampledInput:
     """One topic read by the loop: `queued()` yields the messages since the last read, oldest first (at most the
-    QoS depth: what a burst between two reads can leave; with depth 1, the newest alone)."""
+    QoS depth: what a burst between two reads can leave; with depth 1, the newest alone); typed messages, or the
+    serialized bytes for a raw input."""
 
-    def __init__(self, subscription):
+    def __init__(self, subscription, raw: bool):
         self._subscription = subscription
-        self._handle = subscription.handle
+        self.handle = subscription.handle
         self._type = subscription.msg_type
+        self._raw = raw
         self.topic = subscription.topic_name
+
+    def take(self):
+        """The oldest queued message (or its bytes), None if there is none."""
+        with self.handle:
+            taken = self.handle.take_message(self._type, self._raw)
+        return None if taken is None else taken[0]
 
     def queued(self):
         while True:
-            with self._handle:
-                taken = self._handle.take_message(self._type, False)
-            if taken is None:
+            message = self.take()
+            if message is None:
                 return
-            yield taken[0]
+            yield message
 
 
 class InputSampler:
     """The sampled inputs of one node (see the module's docstring)."""
 
     def __init__(self, owner: Node):
-        self._node = Node(f"{owner.get_name()}_sampled", namespace=owner.get_namespace(), context=owner.context,
+        name, namespace = f"{owner.get_name()}_sampled", owner.get_namespace()
+        self._node = Node(name, namespace=namespace, context=owner.context,
+                          cli_args=["--ros-args", "-r", f"__node:={name}", "-r", f"__ns:={namespace}"],
                           start_parameter_services=False, enable_rosout=False)
 
-    def subscribe(self, msg_type, topic: str, qos: QoSProfile | int = 1) -> SampledInput:
-        return SampledInput(self._node.create_subscription(msg_type, topic, _never_called, qos))
+    def subscribe(self, msg_type, topic: str, qos: QoSProfile | int = 1, *, raw: bool = False) -> SampledInput:
+        return SampledInput(self._node.create_subscription(msg_type, topic, _never_called, qos, raw=raw), raw)
 
     def unsubscribe(self, sampled: SampledInput) -> None:
         self._node.destroy_subscription(sampled._subscription)

@@ -1,10 +1,19 @@
 """sim_bridge: the MuJoCo COMAN on the ROS graph, standing in for the robot's hardware (docs/interfaces.md).
 
 A thin adapter around `Simulation` and `LimbWatchdog`. One thread does everything: the loop steps the physics
-and, whenever it has to wait (for the wall clock in realtime mode, for the limbs' commands in lockstep mode),
-it waits inside `executor.spin_once`, so the commands are handled exactly there and need no locking.
+and, whenever it has to wait (for the wall clock, for the limbs' commands), it waits on the limbs' command
+topics (coman_ros.loop.WaitLoop, raw bytes), so the commands are handled exactly there and need no locking;
+parameter requests and pushes are served by the node's executor between waits.
 No ROS timer drives the simulation: rcl timers skip missed periods, so sim time comes from a step counter
-and, in realtime mode, from the wall clock.
+and the wall clock.
+
+Modes (parameter `mode`):
+- paced (default): steps follow the wall clock, but robot time never runs more than `pace_lead_s` ahead of a
+  live limb's latest command: on a host too slow for 1 kHz the bridge waits and robot time slows (the
+  real-time factor drops below 1) instead of starving the limbs into the watchdog. A limb silent for
+  `limb_dead_after_s` of wall time is declared dead: robot time goes on without it and the watchdog damps it.
+- realtime: steps follow the wall clock whatever the limbs do (hardware-like timing).
+- lockstep: each step waits for every live limb's answer to the last state (bit-reproducible).
 """
 from __future__ import annotations
 
@@ -22,16 +31,20 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Imu, JointState
 
 from coman_description import FT_SENSORS, IMU_FRAME, LIMBS, load_description
-from coman_ros.joint_state import JointStateReader, make_joint_state
+from coman_ros.cdr import (CdrError, ClockEncoder, ImuEncoder, JointStateDecoder, JointStateEncoder,
+                           OdometryEncoder, WrenchStampedEncoder)
+from coman_ros.joint_state import JointStateReader
+from coman_ros.loop import WaitLoop
 from coman_ros.params import check_choice, declare
 from coman_ros.run import run_node
+from coman_ros.sampled import InputSampler
 from coman_ros.throttle import ThrottledLogger
 from coman_sim_bridge.model import BASE_BODY
 from coman_sim_bridge.simulation import Simulation
 from coman_sim_bridge.stats import StepTimer
 from coman_sim_bridge.watchdog import LimbWatchdog, damping_gains
 
-MODES = ("realtime", "lockstep")
+MODES = ("paced", "realtime", "lockstep")
 POSTURES = ("home",)
 HOLD_PUBLISH_PERIOD_S = 0.01  # /joint_states at 100 Hz while held at t = 0 (interfaces.md)
 HOLD_REPORT_PERIOD_S = 5.0
@@ -43,26 +56,16 @@ def _stamp_ns(stamp) -> int:
     return stamp.sec * NS + stamp.nanosec
 
 
-def _set_stamp(header, t_ns: int) -> None:
-    header.stamp.sec, header.stamp.nanosec = divmod(t_ns, NS)
-
-
 class _Outputs:
-    """The bridge's messages, built once; `publish` overwrites their values in place."""
+    """The bridge's messages, laid out once as serialized CDR (coman_ros.cdr); `publish` patches the values in
+    place and publishes the bytes: the same standard types on the wire, no message object per step."""
 
     def __init__(self, node: Node, description):
-        self.joint_states = make_joint_state(description.joint_names)
-        self.imu = Imu()
-        self.imu.header.frame_id = IMU_FRAME
-        self.wrenches = {}
-        for name, frame in FT_SENSORS.items():
-            msg = WrenchStamped()
-            msg.header.frame_id = frame
-            self.wrenches[name] = msg
-        self.odom = Odometry()
-        self.odom.header.frame_id = "world"
-        self.odom.child_frame_id = BASE_BODY
-        self.clock = Clock()
+        self.joint_states = JointStateEncoder(description.joint_names)
+        self.imu = ImuEncoder(IMU_FRAME)
+        self.wrenches = {name: WrenchStampedEncoder(frame) for name, frame in FT_SENSORS.items()}
+        self.odom = OdometryEncoder("world", BASE_BODY)
+        self.clock = ClockEncoder()
         self.joint_states_pub = node.create_publisher(JointState, "/joint_states", 1)
         self.imu_pub = node.create_publisher(Imu, "/imu/data", 1)
         self.wrench_pubs = {name: node.create_publisher(WrenchStamped, f"/ft/{name}", 1) for name in FT_SENSORS}
@@ -72,46 +75,57 @@ class _Outputs:
     def publish(self, sim: Simulation, with_clock: bool) -> None:
         t_ns = sim.time_ns
         js = self.joint_states
-        _set_stamp(js.header, t_ns)
-        js.position, js.velocity, js.effort = sim.q, sim.qdot, sim.tau
-        self.joint_states_pub.publish(js)
+        js.set_stamp(t_ns)
+        np.copyto(js.position, sim.q)
+        np.copyto(js.velocity, sim.qdot)
+        np.copyto(js.effort, sim.tau)
+        self.joint_states_pub.publish(js.data())
 
-        quat, gyro, acc = sim.imu()
+        quat_wxyz, gyro, acc = sim.imu()
         imu = self.imu
-        _set_stamp(imu.header, t_ns)
-        o, w, a = imu.orientation, imu.angular_velocity, imu.linear_acceleration
-        o.w, o.x, o.y, o.z = quat
-        w.x, w.y, w.z = gyro
-        a.x, a.y, a.z = acc
-        self.imu_pub.publish(imu)
+        imu.set_stamp(t_ns)
+        imu.orientation[0:3] = quat_wxyz[1:4]
+        imu.orientation[3] = quat_wxyz[0]
+        np.copyto(imu.angular_velocity, gyro)
+        np.copyto(imu.linear_acceleration, acc)
+        self.imu_pub.publish(imu.data())
 
-        for name, msg in self.wrenches.items():
+        for name, encoder in self.wrenches.items():
             wrench = sim.wrench(name)
-            _set_stamp(msg.header, t_ns)
-            f, tq = msg.wrench.force, msg.wrench.torque
-            f.x, f.y, f.z, tq.x, tq.y, tq.z = wrench
-            self.wrench_pubs[name].publish(msg)
+            encoder.set_stamp(t_ns)
+            np.copyto(encoder.force, wrench[0:3])
+            np.copyto(encoder.torque, wrench[3:6])
+            self.wrench_pubs[name].publish(encoder.data())
 
-        pose, twist = sim.base_pose(), sim.base_twist()
+        pose, twist = sim.base_pose(), sim.base_twist()  # [x y z qw qx qy qz], [v w]
         odom = self.odom
-        _set_stamp(odom.header, t_ns)
-        p, o = odom.pose.pose.position, odom.pose.pose.orientation
-        p.x, p.y, p.z, o.w, o.x, o.y, o.z = pose
-        v, w = odom.twist.twist.linear, odom.twist.twist.angular
-        v.x, v.y, v.z, w.x, w.y, w.z = twist
-        self.odom_pub.publish(odom)
+        odom.set_stamp(t_ns)
+        np.copyto(odom.position, pose[0:3])
+        odom.orientation[0:3] = pose[4:7]
+        odom.orientation[3] = pose[3]
+        np.copyto(odom.linear, twist[0:3])
+        np.copyto(odom.angular, twist[3:6])
+        self.odom_pub.publish(odom.data())
 
         if with_clock:
-            self.clock.clock.sec, self.clock.clock.nanosec = divmod(t_ns, NS)
-            self.clock_pub.publish(self.clock)
+            self.clock.set_stamp(t_ns)
+            self.clock_pub.publish(self.clock.data())
 
 
 class SimBridge(Node):
     def __init__(self):
         super().__init__("sim_bridge")
         self.description = desc = load_description()
-        self.mode = declare(self, "mode", "realtime", "realtime: paced to the wall clock; lockstep: each step waits "
-                            "for every live limb's command answering the last state", choices=MODES)
+        self.mode = declare(self, "mode", "paced", "paced: the wall clock's pace, but robot time waits for the live "
+                            "limbs (never more than pace_lead_s ahead of their commands); realtime: the wall "
+                            "clock's pace whatever the limbs do; lockstep: each step waits for every live limb's "
+                            "command answering the last state", choices=MODES)
+        self.pace_lead_s = declare(self, "pace_lead_s", 0.003, "paced: robot time runs at most this far ahead of "
+                                   "any live limb's latest command [s]; below watchdog_timeout_s",
+                                   low=0.001, high=0.019)
+        self.limb_dead_after_s = declare(self, "limb_dead_after_s", 0.5, "paced: a limb whose commands stop for "
+                                         "this wall time no longer holds robot time back (the watchdog damps it) "
+                                         "[s]", low=0.005, high=10.0)
         self.lockstep_timeout_s = declare(self, "lockstep_timeout_s", 0.05, "lockstep: longest wall-time wait for "
                                           "the live limbs' commands before stepping anyway [s]", low=0.001, high=10.0)
         self.watchdog_timeout_s = declare(self, "watchdog_timeout_s", 0.02, "sim time a limb's command stays valid; "
@@ -153,12 +167,16 @@ class SimBridge(Node):
         self._readers = {limb: JointStateReader(desc.limbs[limb], fields=("effort",)) for limb in LIMBS}
         self._accepted_names = dict.fromkeys(LIMBS)  # last name list that passed the limb check, per limb
         self._latest_stamp_ns = dict.fromkeys(LIMBS, -1)
-        self._callbacks = 0
+        self._last_command_wall = dict.fromkeys(LIMBS, -math.inf)  # paced: wall time of each limb's latest command
+        self._paced_dead: set[str] = set()  # paced: limbs declared dead (robot time no longer waits for them)
         self._warn = ThrottledLogger(self.get_logger())
         self.outputs = _Outputs(self, desc)
-        for limb in LIMBS:
-            self.create_subscription(JointState, f"/impedance/{limb}/command",
-                                     lambda msg, limb=limb: self._on_command(limb, msg), 1)
+        # The commands drive the loop: raw takes on a wait set of their own (coman_ros.loop), decoded here.
+        self._sampler = InputSampler(self)
+        self._command_inputs = [self._sampler.subscribe(JointState, f"/impedance/{limb}/command", 1, raw=True)
+                                for limb in LIMBS]
+        self._decoders = [JointStateDecoder() for _ in LIMBS]
+        self._loop = None
         self._pushed: set[str] = set()  # bodies under an external wrench
         self.create_subscription(WrenchStamped, "/sim/external_wrench", self._on_external_wrench, 10)
 
@@ -169,6 +187,7 @@ class SimBridge(Node):
         self._rtf_wall, self._rtf_steps = 0.0, 0  # start of the current real-time factor window
         self._pace_origin = None  # realtime: wall time of sim time 0, shifted by dropped lag (None: re-anchor)
         self._dropped_steps = 0
+        self._held_steps = 0  # paced: wall-clock steps robot time did not take because the limbs held it back
         self._viewer = self._open_viewer() if viewer else None
         self._next_viewer_sync = 0.0
         self._video = self._open_video(video, video_fps) if video else None
@@ -188,16 +207,34 @@ class SimBridge(Node):
             if p.name == "mode" and p.value != self.mode:
                 self._pace_origin = None  # realtime restarts its pacing from the current sim time
             if p.name in ("mode", "lockstep_timeout_s", "clock_every_steps", "max_catchup_steps", "rtf_log_period_s",
-                          "max_external_force", "max_external_torque"):
+                          "max_external_force", "max_external_torque", "pace_lead_s", "limb_dead_after_s"):
                 setattr(self, p.name, p.value)
             elif p.name == "watchdog_timeout_s":
                 self.watchdog_timeout_s = self.watchdog.timeout_s = p.value
         return SetParametersResult(successful=True)
 
     # ---- commands ------------------------------------------------------------------------------------------
-    def _on_command(self, limb: str, msg: JointState) -> None:
-        self._callbacks += 1
-        stamp_ns = _stamp_ns(msg.header.stamp)
+    def _take_commands(self, timeout_s: float) -> None:
+        """Wait up to `timeout_s` (wall) for a command and handle every one that is there."""
+        ready = self._loop.wait(timeout_s)
+        for k, is_ready in enumerate(ready):
+            if is_ready:
+                data = self._command_inputs[k].take()
+                if data is not None:
+                    self._on_command_bytes(k, data)
+
+    def _on_command_bytes(self, k: int, data: bytes) -> None:
+        limb = LIMBS[k]
+        try:
+            msg = self._decoders[k].decode(data)
+        except CdrError as err:
+            self._warn.warn(f"command_{limb}", f"rejected /impedance/{limb}/command: malformed ({err}); the limb "
+                            "keeps its previous torque")
+            return
+        self._on_command(limb, msg)
+
+    def _on_command(self, limb: str, msg) -> None:
+        stamp_ns = msg.stamp_ns
         reason = (self._check_stamp(limb, stamp_ns) or self._check_names(limb, msg.name)
                   or self._readers[limb].read(msg) or self._check_unused(msg))
         if reason:
@@ -206,6 +243,10 @@ class SimBridge(Node):
             return
         self._commanded[self._limb_index[limb]] = self._readers[limb].values["effort"]
         self._latest_stamp_ns[limb] = stamp_ns
+        self._last_command_wall[limb] = time.perf_counter()
+        if limb in self._paced_dead:
+            self._paced_dead.discard(limb)
+            self.get_logger().info(f"limb {limb} answers again: robot time waits for it again")
         self.watchdog.command(limb, stamp_ns / NS)
 
     def _check_stamp(self, limb: str, stamp_ns: int) -> str | None:
@@ -232,7 +273,7 @@ class SimBridge(Node):
         return None
 
     @staticmethod
-    def _check_unused(msg: JointState) -> str | None:
+    def _check_unused(msg) -> str | None:
         """position and velocity are not applied, but a command carrying NaN there is broken all the same."""
         n = len(msg.name)
         for field in ("position", "velocity"):
@@ -241,7 +282,7 @@ class SimBridge(Node):
                 continue
             if len(values) != n:
                 return f"{field} has {len(values)} values for {n} names"
-            if not np.isfinite(np.frombuffer(values)).all():
+            if not np.isfinite(values).all():
                 return f"{field} contains NaN or inf"
         return None
 
@@ -266,7 +307,7 @@ class SimBridge(Node):
             except ValueError as err:
                 reason = str(err)
         if reason:
-            self._warn.warn(f"push:{reason[:40]}", f"rejected /sim/external_wrench on {body!r}: {reason}; the "
+            self._warn.warn("external_wrench", f"rejected /sim/external_wrench on {body!r}: {reason}; the "
                             "external wrenches stay as they were")
             return
         # logged when a body starts or stops being pushed, not at every new value (a wrench may be streamed)
@@ -279,21 +320,27 @@ class SimBridge(Node):
             self.get_logger().info(f"external wrench on {body} removed at t = {self.sim.time:.3f} s")
 
     # ---- main loop -----------------------------------------------------------------------------------------
-    def run(self, executor) -> None:
-        """Hold at t = 0 until every limb has answered once, then step until shutdown or `duration_s`."""
-        self._executor = executor
+    def run(self, executor, stop) -> None:
+        """Hold at t = 0 until every limb has answered once, then step until a stop request or `duration_s`."""
+        self._executor, self._stop = executor, stop
+        self._loop = WaitLoop(self, executor, self._command_inputs)
         if not self._hold():
             return
         self.watchdog.update(self.sim.time)  # all live now: that start is logged once, here
         self.get_logger().info(f"all limbs answered: stepping starts ({self.mode})")
         self._wall_start = self._rtf_wall = time.perf_counter()
-        while rclpy.ok(context=self.context) and not self._finished():
+        while self._running() and not self._finished():
             if self.mode == "lockstep":
                 self._lockstep_step()
+            elif self.mode == "paced":
+                self._paced_steps()
             else:
                 self._realtime_steps()
             self._present()
             self._log_rtf()
+
+    def _running(self) -> bool:
+        return not self._stop.requested and rclpy.ok(context=self.context)
 
     def _finished(self) -> bool:
         return self.duration_s > 0.0 and self.sim.steps >= round(self.duration_s / self.sim.dt)
@@ -302,7 +349,7 @@ class SimBridge(Node):
         """Publish the t = 0 state at 100 Hz until every limb has answered; False if shut down meanwhile."""
         wall = time.perf_counter()
         next_publish, next_report = wall, wall + HOLD_REPORT_PERIOD_S
-        while rclpy.ok(context=self.context):
+        while self._running():
             silent = self.watchdog.silent()
             if not silent:
                 return True
@@ -314,7 +361,7 @@ class SimBridge(Node):
             if now >= next_report:
                 self.get_logger().info(f"held at t = 0 until every limb answers; waiting for {', '.join(silent)}")
                 next_report += HOLD_REPORT_PERIOD_S
-            self._executor.spin_once(timeout_sec=max(0.0, next_publish - time.perf_counter()))
+            self._take_commands(max(0.0, next_publish - time.perf_counter()))
         return False
 
     def _update_watchdog(self) -> None:
@@ -342,12 +389,12 @@ class SimBridge(Node):
         self._update_watchdog()  # wait only for limbs still live at t_k
         waiting = [limb for limb in LIMBS if self.watchdog.live[limb]]
         if not waiting:  # no limb to wait for: still take the commands (a limb coming back) and parameter requests
-            self._drain()
-        while waiting and rclpy.ok(context=self.context):
+            self._take_commands(0.0)
+        while waiting and self._running():
             remaining = deadline - time.perf_counter()
             if remaining <= 0.0:
                 break
-            self._executor.spin_once(timeout_sec=remaining)
+            self._take_commands(remaining)
             waiting = [limb for limb in waiting if self._latest_stamp_ns[limb] < t_ns]
 
     def _realtime_steps(self) -> None:
@@ -357,7 +404,7 @@ class SimBridge(Node):
         due = int((now - self._pace_origin) / self.sim.dt) - self.sim.steps
         if due <= 0:
             next_step = self._pace_origin + (self.sim.steps + 1) * self.sim.dt
-            self._executor.spin_once(timeout_sec=max(0.0, next_step - now))
+            self._take_commands(max(0.0, next_step - now))
             return
         if due > self.max_catchup_steps:  # too far behind: drop the excess instead of a burst of stale steps
             dropped = due - self.max_catchup_steps
@@ -372,15 +419,73 @@ class SimBridge(Node):
         # Only the newest state is published: states no limb could answer in time would be pure load.
         self._publish()
         self.timer.stop(steps=due)
-        self._drain()
+        self._take_commands_if_behind()
 
-    def _drain(self) -> None:
-        """Handle the messages already waiting (spin_once handles one; stop when one handled nothing)."""
-        for _ in range(2 * len(LIMBS)):
-            before = self._callbacks
-            self._executor.spin_once(timeout_sec=0.0)
-            if self._callbacks == before:
-                return
+    def _take_commands_if_behind(self) -> None:
+        """Behind the wall clock the next pass steps at once without waiting: take the commands already there
+        first (on time, they are taken while waiting for the next step)."""
+        if time.perf_counter() >= self._pace_origin + (self.sim.steps + 1) * self.sim.dt:
+            self._take_commands(0.0)
+
+    def _paced_steps(self) -> None:
+        """As many steps as the wall clock asks for, but none that would take robot time more than pace_lead_s
+        past a live limb's latest command; while the limbs hold it back, the wall clock's lead is dropped (robot
+        time slows) beyond max_catchup_steps."""
+        now = time.perf_counter()
+        dt = self.sim.dt
+        if self._pace_origin is None:
+            self._pace_origin = now - self.sim.steps * dt
+        due = int((now - self._pace_origin) / dt) - self.sim.steps
+        if due <= 0:
+            next_step = self._pace_origin + (self.sim.steps + 1) * dt
+            self._take_commands(max(0.0, next_step - now))
+            return
+        allowed = self._steps_allowed(now)
+        if due > allowed + self.max_catchup_steps:  # held back: drop the lead the limbs cannot follow
+            dropped = due - allowed - self.max_catchup_steps
+            self._pace_origin += dropped * dt
+            self._held_steps += dropped
+            due -= dropped
+        steps = min(due, allowed, self.max_catchup_steps)
+        if self.duration_s > 0.0:
+            steps = min(steps, round(self.duration_s / dt) - self.sim.steps)
+        if steps <= 0:  # waiting for a limb: its command, or the wall time after which it is declared dead
+            self._take_commands(self._paced_wait_s(now))
+            return
+        self.timer.start()
+        for _ in range(steps):
+            self._apply_and_step()
+        self._publish()
+        self.timer.stop(steps=steps)
+        self._take_commands_if_behind()
+
+    def _steps_allowed(self, now: float) -> int:
+        """Steps the live limbs let robot time take (pace_lead_s past the oldest latest command); a limb silent for
+        limb_dead_after_s of wall time is declared dead here and no longer counts."""
+        lead_ns = round(self.pace_lead_s * NS)
+        dt_ns = round(self.sim.dt * NS)
+        oldest = None
+        for limb in LIMBS:
+            if limb in self._paced_dead or not self.watchdog.live[limb]:
+                continue
+            if now - self._last_command_wall[limb] > self.limb_dead_after_s:
+                self._paced_dead.add(limb)
+                self.get_logger().warning(
+                    f"limb {limb}: no command for {self.limb_dead_after_s:g} s of wall time at t = "
+                    f"{self.sim.time:.3f} s: robot time goes on without it (the watchdog damps it)")
+                continue
+            stamp = self._latest_stamp_ns[limb]
+            oldest = stamp if oldest is None else min(oldest, stamp)
+        if oldest is None:
+            return self.max_catchup_steps
+        return max(0, (oldest + lead_ns - self.sim.time_ns) // dt_ns)
+
+    def _paced_wait_s(self, now: float) -> float:
+        """How long to wait for the limbs holding robot time back: until the first of them would be declared
+        dead (a command wakes the wait earlier)."""
+        waits = [self._last_command_wall[limb] + self.limb_dead_after_s - now for limb in LIMBS
+                 if limb not in self._paced_dead and self.watchdog.live[limb]]
+        return max(0.0, min(waits, default=0.0))
 
     def _log_rtf(self) -> None:
         now = time.perf_counter()
@@ -390,6 +495,8 @@ class SimBridge(Node):
         rtf = steps * self.sim.dt / (now - self._rtf_wall)
         median, p99 = self.timer.recent_us()
         dropped = f", {self._dropped_steps} steps of lag dropped so far" if self._dropped_steps else ""
+        if self.mode == "paced" and self._held_steps:
+            dropped += f", {self._held_steps * self.sim.dt:.2f} s of wall time waited for the limbs so far"
         self.get_logger().info(f"t = {self.sim.time:.2f} s sim, real-time factor {rtf:.2f} ({self.mode}); bridge "
                                f"work per step {median:.0f} us median, {p99:.0f} us p99{dropped}")
         self._rtf_wall, self._rtf_steps = now, self.sim.steps
@@ -436,10 +543,11 @@ class SimBridge(Node):
         if self._viewer is not None:
             self._viewer.close()
             time.sleep(1.0)  # the viewer thread must finish before the model goes (else a segfault at exit)
+        self._sampler.destroy()
 
 
 def main(args=None) -> int:
-    return run_node(SimBridge, args, loop=lambda node, executor: node.run(executor))
+    return run_node(SimBridge, args, loop=lambda node, executor, stop: node.run(executor, stop))
 
 
 if __name__ == "__main__":

@@ -30,7 +30,9 @@ from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64MultiArray
 
 from coman_description import LIMBS, build_pinocchio_model, load_description
-from coman_ros.joint_state import JointStateReader, make_joint_state
+from coman_ros.cdr import CdrError, JointStateDecoder, JointStateEncoder
+from coman_ros.joint_state import JointStateReader
+from coman_ros.loop import WaitLoop
 from coman_ros.params import check_choice, declare
 from coman_ros.robot_clock import RobotClock
 from coman_ros.run import run_node
@@ -63,6 +65,9 @@ WORKSPACE_RADIUS_M = 1.0
 # References read per tick and topic at most (the depth of their DDS queue): a burst between two ticks is checked
 # message by message, a flood costs at most this many per tick.
 REFERENCE_QUEUE = 8
+# Between ticks the loop sleeps until this long (wall) before the next tick is due on the robot's clock, then
+# takes the newest /joint_states: the IK wakes about once per tick instead of once per joint state.
+HOLD_OFF_MARGIN_S = 0.0015
 
 
 def _stamp_s(stamp) -> float:
@@ -95,8 +100,9 @@ class WbcNode(Node):
         # (coman_ros.sampled): no callback per message, so a flood costs a bounded number of takes per tick. The
         # references are read in order, each checked (and a bad one logged), the newest good one winning; at most
         # REFERENCE_QUEUE per tick: a flood's older messages are dropped inside DDS.
-        self.create_subscription(JointState, "/joint_states", self._on_joint_states, qos)
         self._sampler = InputSampler(self)
+        self.joint_states_input = self._sampler.subscribe(JointState, "/joint_states", qos, raw=True)
+        self._joint_states_decoder = JointStateDecoder()
         self._imu_input = self._sampler.subscribe(Imu, "/imu/data", qos)
         self._subscribe_seeds()
         queue = QoSProfile(depth=REFERENCE_QUEUE)
@@ -106,7 +112,7 @@ class WbcNode(Node):
             for task in CARTESIAN_TOPICS + ("com",)]
 
         self.solution_pub = self.create_publisher(JointState, "/cartesian/solution", qos)
-        self.solution = make_joint_state(self.desc.joint_names)
+        self.solution = JointStateEncoder(self.desc.joint_names, effort=False)
         self.current_ref_pubs = {t: self.create_publisher(PoseStamped, f"/cartesian/{t}/current_reference", qos)
                                  for t in CARTESIAN_TOPICS + ("com",)}
         self.error_pubs = {t: self.create_publisher(Float64MultiArray, f"/cartesian/{t}/task_error", qos)
@@ -295,7 +301,31 @@ class WbcNode(Node):
                 f"no /joint_states for {self.robot_clock.restart_silence_s:g} s (the bridge or the link is down): not "
                 "ticking; q_d is kept for when they return")
 
-    def _on_joint_states(self, msg: JointState):
+    def run(self, executor, stop) -> None:
+        """The node's loop: /joint_states drives it (raw, coman_ros.loop). Between ticks it does not wake for every
+        joint state: robot time never runs faster than the wall clock, so until the next tick is due the loop
+        only serves the executor, then takes the newest joint state (depth 1)."""
+        loop = WaitLoop(self, executor, [self.joint_states_input])
+        while not stop.requested and self.context.ok():
+            if self.started and self.clock_wall is not None:
+                hold_off = self.clock_wall + (self.next_tick - self.sim_time) - HOLD_OFF_MARGIN_S - time.monotonic()
+                if hold_off > 0.0:
+                    loop.sleep(min(hold_off, 0.05))
+                    continue
+            if loop.wait(0.05)[0]:
+                data = self.joint_states_input.take()
+                if data is not None:
+                    self._on_joint_states_bytes(data)
+
+    def _on_joint_states_bytes(self, data: bytes) -> None:
+        try:
+            msg = self._joint_states_decoder.decode(data)
+        except CdrError as err:
+            self.log.warn("joint_states", f"/joint_states rejected: malformed ({err})")
+            return
+        self._on_joint_states(msg)
+
+    def _on_joint_states(self, msg):
         stamp, wall = _stamp_s(msg.header.stamp), time.monotonic()
         if self.robot_clock.is_restart(stamp, wall):
             self.clock_wall = None  # a new robot session (its clock starts again): the IK's clock follows it
@@ -531,11 +561,12 @@ class WbcNode(Node):
         q_joints = ik.joint_positions()
         qdot_joints = ik.joint_velocities()
         if np.isfinite(q_joints).all() and np.isfinite(qdot_joints).all():
-            msg = self.solution
-            msg.header.stamp = self._stamp()
-            msg.position = q_joints
-            msg.velocity = qdot_joints
-            self.solution_pub.publish(msg)
+            solution = self.solution
+            stamp = self._stamp()
+            solution.set_stamp_parts(stamp.sec, stamp.nanosec)
+            np.copyto(solution.position, q_joints)
+            np.copyto(solution.velocity, qdot_joints)
+            self.solution_pub.publish(solution.data())
         else:  # never reaches a joint: a non-finite q_d is a bug, report it loudly
             self.log.warn("nonfinite", "IK produced a non-finite q_d; not published")
         self.ticks += 1
@@ -611,7 +642,7 @@ class WbcNode(Node):
 
 
 def main(args=None) -> int:
-    return run_node(WbcNode, args)
+    return run_node(WbcNode, args, loop=lambda node, executor, stop: node.run(executor, stop))
 
 
 if __name__ == "__main__":
