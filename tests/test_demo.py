@@ -228,3 +228,52 @@ def test_support_geometry_soles_are_20_by_10_cm_and_the_margin_is_signed():
     r = g["r_sole"]
     assert polygon_margin(r["centre"], r["corners"]) == pytest.approx(0.05, abs=1e-6)
     assert polygon_margin(g["com"], r["corners"]) < 0  # at home the CoM is between the feet, not over one
+
+
+class Series:
+    """A recorder's `array` over series given as arrays (a recorded run without DDS)."""
+
+    def __init__(self, **arrays):
+        self.arrays = arrays
+
+    def array(self, key):
+        return self.arrays.get(key, np.zeros((0, 1)))
+
+
+def test_ik_down_time_runs_to_the_first_solution_of_the_restarted_ik_not_the_newest():
+    from coman_bringup.demo import ik_down_time
+
+    q = np.zeros(DESC.n_joints)
+    old = [np.concatenate(([t], q)) for t in np.arange(9.0, 10.185, 0.004)]  # killed at 10.185
+    new = [np.concatenate(([t], q + 1e-6)) for t in 12.449 + 0.004 * np.arange(60)]  # first at 12.449
+    solutions = np.array(old + new)
+    # the demo's wait for the first new solution returned with 60 of them recorded (the newest at 12.685)
+    assert ik_down_time(solutions, len(old), 10.185) == pytest.approx(12.449 - 10.185, abs=1e-9)
+    with pytest.raises(ValueError):
+        ik_down_time(solutions[:len(old)], len(old), 10.185)
+
+
+def diagnostics_rows(*lifetimes):
+    """/diagnostics 'wbc: cycle' rows [t, ticks, failures, p50, p99, model, qp], one per second of each IK
+    process; each lifetime a list of (ticks, failures), its counters from zero as an IK process reports them."""
+    rows, t = [], 0.0
+    for life in lifetimes:
+        for ticks, failures in life:
+            t += 1.0
+            rows.append([t, ticks, failures, 3000.0, 30000.0, 100.0, 2000.0])
+    return np.array(rows)
+
+
+def test_ik_failed_cycles_and_ticks_are_summed_over_the_ik_processes():
+    from coman_bringup.report import ik_lifetimes, ik_tick_times
+
+    # 3 failures in the first process, 2 in the restarted one (its counters start from 0 again), 1 in the third,
+    # whose first report (no tick) was lost: its counters are lower than the second one's last
+    d = diagnostics_rows([(0, 0), (250, 1), (500, 3), (612, 3)], [(0, 0), (250, 2), (500, 2)], [(250, 1), (400, 1)])
+    assert [len(life) for life in ik_lifetimes(d)] == [4, 3, 2]
+    summary = ik_tick_times(Series(diagnostics=d))
+    assert summary["ik_failed_cycles"] == 3 + 2 + 1  # the max of the counters said 3
+    assert summary["ik_ticks_reported"] == 612 + 500 + 400 and summary["ik_processes"] == 3
+    assert summary["ik_diagnostics"] == 7  # the reports that cover ticks
+    one = ik_tick_times(Series(diagnostics=diagnostics_rows([(0, 0), (250, 0), (500, 4)])))
+    assert one["ik_failed_cycles"] == 4 and one["ik_processes"] == 1

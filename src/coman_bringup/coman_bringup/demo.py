@@ -1,6 +1,7 @@
-"""`coman demo`: the paper's experiment and the use cases, headless, in one lockstep run (docs/demo.md).
+"""`coman demo`: the paper's experiment and the use cases, headless, in one run (docs/demo.md).
 
-The full graph (bridge, five impedance processes, the IK, the teleop node) in lockstep mode; the demo drives
+The full graph (bridge, five impedance processes, the IK, the teleop node), in paced mode by default (`--mode`:
+the wall clock's pace, robot time slowed, never the limbs starved, on a slow host); the demo drives
 it only through topics and parameter services, as a user's program would:
 
   stand     double support, the IK holding its initial targets (the present poses)
@@ -80,8 +81,18 @@ def _stamp(msg) -> float:
     return msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
 
 
+def ik_down_time(solutions: np.ndarray, n_before: int, kill_t: float) -> float:
+    """Robot time without an IK: from the kill (`kill_t`) to the stamp of the restarted IK's first solution, the
+    first row of the recorded `solutions` ([t, q_d...], in arrival order) after the `n_before` rows recorded
+    before the restart. Not the newest row: by the time a wait for it returns, more may have arrived."""
+    if len(solutions) <= n_before:
+        raise ValueError(f"no solution recorded after the first {n_before}")
+    return float(solutions[n_before, 0]) - kill_t
+
+
 class Demo:
-    """The scenario, step by step; every wait is on the robot's clock (lockstep: independent of the CPU)."""
+    """The scenario, step by step; every wait is on the robot's clock (paced and lockstep: the scenario is the same
+    whatever the CPU, only its wall time changes)."""
 
     def __init__(self, graph, rec, timing: Timing, run_dir: Path, stop: dict, out=print):
         from geometry_msgs.msg import PoseStamped, Twist
@@ -345,12 +356,13 @@ class Demo:
                                     else " (parameters from config/wbc.yaml)"), mark="restart")
         self.wait(cond=lambda: rec.count("solution") > n_before, timeout_s=REF_TIMEOUT_S,
                   what="a /cartesian/solution from the restarted IK")
-        first = rec.array("solution")[n_before, 1:]
+        solutions = rec.array("solution")
+        first = solutions[n_before, 1:]
         desc = rec.desc
         jump_held = max(float(np.abs(first[desc.limb_index(limb)] - held[limb]).max()) for limb in LIMBS)
         self.restart = {"restart_jump_rad": jump_held,
                         "restart_jump_vs_last_solution_rad": float(np.abs(first - last_solution).max()),
-                        "ik_down_s": round(_stamp(rec.latest["solution"]) - self.marks["kill"], 3)}
+                        "ik_down_s": round(ik_down_time(solutions, n_before, self.marks["kill"]), 3)}
         self.event(f"restarted IK publishing (jump {jump_held:.2e} rad against the held setpoints)",
                    mark="restarted")
         if not self.restart_with_running_params and self.beta_now != 1.0:
@@ -374,6 +386,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
     parser.add_argument("--domain", type=int, default=None, help="ROS_DOMAIN_ID (default: a random free-ish id)")
     parser.add_argument("--out", default=None, help="where run folders go (default ./out)")
     parser.add_argument("--no-ik", action="store_true", help="the robot only: bridge and impedance nodes, standing")
+    parser.add_argument("--mode", choices=("paced", "realtime", "lockstep"), default="paced",
+                        help="the bridge's mode: paced (default; the wall clock's pace, robot time waits for a slow "
+                        "host), lockstep (each step waits for every limb: reproducible, slower), realtime")
     parser.add_argument("--phases", default=",".join(PHASES),
                         help=f"comma-separated subset of {','.join(PHASES)} (always in that order)")
     parser.add_argument("--stand", type=float, default=t.stand, help="double support at the start [s]")
@@ -443,7 +458,8 @@ def run_demo(args) -> int:
             print(f"coman demo: --{'bag' if module == 'rosbags' else 'video'} needs the Python package {package} "
                   "(requirements.txt)")
             return 2
-    print(f"coman demo: headless, lockstep; phases {', '.join(['stand'] + phases) if use_ik else 'stand (no IK)'}; "
+    mode = getattr(args, "mode", "paced")
+    print(f"coman demo: headless, {mode}; phases {', '.join(['stand'] + phases) if use_ik else 'stand (no IK)'}; "
           f"domain {domain}; output {run_dir}" + (f"; video {video}" if video else "")
           + (f"; bag {bag_path}" if bag_path else ""), flush=True)
     error = None
@@ -455,7 +471,7 @@ def run_demo(args) -> int:
         demo.restart_with_running_params = not getattr(args, "restart_from_config", False)
         try:
             bridge = {"video": str(Path(video).resolve())} if video else {}
-            start_robot(graph, "lockstep", bridge, ik=use_ik, ik_params=IK_PARAMS)
+            start_robot(graph, mode, bridge, ik=use_ik, ik_params=IK_PARAMS)
             if use_ik:
                 graph.add("teleop", "teleop_node", (), {"task": "r_wrist"})
             if not rec.wait_for(lambda: rec.latest_joint_stamp > 0.0 or not all(graph.status().values()), 90.0) \

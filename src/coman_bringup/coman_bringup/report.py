@@ -210,16 +210,37 @@ def task_error_maxima(rec, intervals=None) -> dict:
     return out
 
 
+def ik_lifetimes(d: np.ndarray) -> list[np.ndarray]:
+    """The rows of /diagnostics ('wbc: cycle': [t, ticks, failures, ...], in arrival order) split per IK process.
+    `ticks` and `failures` count from zero in each process: a report with no tick, or either counter lower than
+    in the report before, is a new process (a restart whose first reports were all lost and whose counters
+    already exceed the old process's last ones cannot be told apart: it would count as the same one)."""
+    lifetimes, start = [], 0
+    for k in range(1, len(d)):
+        if d[k, 1] == 0 or d[k, 1] < d[k - 1, 1] or d[k, 2] < d[k - 1, 2]:
+            lifetimes.append(d[start:k])
+            start = k
+    if len(d):
+        lifetimes.append(d[start:])
+    return lifetimes
+
+
 def ik_tick_times(rec) -> dict:
     """From /diagnostics ('wbc: cycle', one per second of robot time over the ticks of that second): the median
-    of the per-second p50 and p99, the largest per-second p99, and the number of seconds."""
+    of the per-second p50 and p99, the largest per-second p99, and the number of seconds; the failed cycles
+    and the ticks reported, each summed over the IK processes (their counters restart with each process)."""
     d = rec.array("diagnostics")
     if len(d) == 0 or d.shape[1] < 5:
         return {"ik_tick_p50_us": None, "ik_tick_p99_us": None, "ik_tick_p99_max_us": None, "ik_diagnostics": 0}
+    lifetimes = ik_lifetimes(d)
     d = d[d[:, 1] > 0]  # the first report after a (re)start covers no tick
+    if len(d) == 0:
+        return {"ik_tick_p50_us": None, "ik_tick_p99_us": None, "ik_tick_p99_max_us": None, "ik_diagnostics": 0}
     return {"ik_tick_p50_us": round(float(np.median(d[:, 3])), 1), "ik_tick_p99_us": round(float(np.median(d[:, 4])), 1),
-            "ik_tick_p99_max_us": round(float(d[:, 4].max()), 1), "ik_failed_cycles": int(d[:, 2].max()),
-            "ik_diagnostics": int(len(d))}
+            "ik_tick_p99_max_us": round(float(d[:, 4].max()), 1),
+            "ik_failed_cycles": int(sum(life[:, 2].max() for life in lifetimes)),
+            "ik_ticks_reported": int(sum(life[:, 1].max() for life in lifetimes)),
+            "ik_processes": len(lifetimes), "ik_diagnostics": int(len(d))}
 
 
 def _mark_events(axes, events, label_axis=0):
