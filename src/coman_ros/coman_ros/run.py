@@ -6,6 +6,12 @@ pybind11 call), and an exception there aborts the process ("terminate called aft
 'pybind11::error_already_set'"): that is what a Ctrl-C in the terminal of `ros2 launch` did to the limbs. Here a
 signal only sets `StopRequest.requested`; every loop waits with a bounded timeout and checks it, then the node
 is closed and destroyed in order. A second signal while closing is ignored the same way.
+
+Exit: once the node is destroyed and rclpy shut down (which flushes the ROS log file), the process ends with
+os._exit: the interpreter's own teardown (freeing MuJoCo, pinocchio and numpy objects one by one) took 1-2 s on
+these loaded machines, longer than the 2 s a launch gives a node before it escalates, and it is where nanobind
+printed "leaked" lines for objects the node still held. Nothing is left for it to do: the node's `close()` has
+released what the node started (the video process, the viewer).
 """
 from __future__ import annotations
 
@@ -13,7 +19,7 @@ import gc
 import os
 import signal
 import sys
-from typing import Callable
+from typing import Callable, NoReturn
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -67,9 +73,10 @@ def spin_until_stopped(node, executor, stop: StopRequest) -> None:
 
 
 def run_node(factory: Callable[[], "rclpy.node.Node"], args=None,
-             loop: Callable[["rclpy.node.Node", object, StopRequest], None] | None = None) -> int:
-    """Create the node, run `loop(node, executor, stop)` (default: spin_until_stopped) until a stop signal, and
-    tear down in order; 0 on a stop by signal."""
+             loop: Callable[["rclpy.node.Node", object, StopRequest], None] | None = None) -> NoReturn:
+    """Create the node, run `loop(node, executor, stop)` (default: spin_until_stopped) until a stop signal, tear
+    down in order and end the process with status 0 (an exception still ends it with its traceback and status
+    1, through the interpreter's normal exit)."""
     stop = StopRequest().install()
     rclpy.init(args=sys.argv if args is None else args, signal_handler_options=SignalHandlerOptions.NO)
     node = executor = None
@@ -99,6 +106,6 @@ def run_node(factory: Callable[[], "rclpy.node.Node"], args=None,
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
-        gc.unfreeze()  # let the interpreter's exit collect what start-up made (frozen objects are reported leaked)
-        gc.collect()
-    return 0
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(0)
