@@ -223,6 +223,16 @@ class SimBridge(Node):
                 if data is not None:
                     self._on_command_bytes(k, data)
 
+    def _take_queued_commands(self) -> None:
+        """The commands that arrived since the last step, without waiting (one take per limb).
+
+        Why realtime and paced sleep until a step is due and take the commands then, instead of waking for each:
+        a wake-up costs ~40-110 us of CPU here (the kernel's and rmw_wait's), and five limbs answer every step."""
+        for k, sampled in enumerate(self._command_inputs):
+            data = sampled.take()
+            if data is not None:
+                self._on_command_bytes(k, data)
+
     def _on_command_bytes(self, k: int, data: bytes) -> None:
         limb = LIMBS[k]
         try:
@@ -403,9 +413,9 @@ class SimBridge(Node):
             self._pace_origin = now - self.sim.steps * self.sim.dt
         due = int((now - self._pace_origin) / self.sim.dt) - self.sim.steps
         if due <= 0:
-            next_step = self._pace_origin + (self.sim.steps + 1) * self.sim.dt
-            self._take_commands(max(0.0, next_step - now))
+            self._loop.sleep(self._pace_origin + (self.sim.steps + 1) * self.sim.dt - now)
             return
+        self._take_queued_commands()
         if due > self.max_catchup_steps:  # too far behind: drop the excess instead of a burst of stale steps
             dropped = due - self.max_catchup_steps
             self._pace_origin += dropped * self.sim.dt
@@ -419,13 +429,6 @@ class SimBridge(Node):
         # Only the newest state is published: states no limb could answer in time would be pure load.
         self._publish()
         self.timer.stop(steps=due)
-        self._take_commands_if_behind()
-
-    def _take_commands_if_behind(self) -> None:
-        """Behind the wall clock the next pass steps at once without waiting: take the commands already there
-        first (on time, they are taken while waiting for the next step)."""
-        if time.perf_counter() >= self._pace_origin + (self.sim.steps + 1) * self.sim.dt:
-            self._take_commands(0.0)
 
     def _paced_steps(self) -> None:
         """As many steps as the wall clock asks for, but none that would take robot time more than pace_lead_s
@@ -437,9 +440,9 @@ class SimBridge(Node):
             self._pace_origin = now - self.sim.steps * dt
         due = int((now - self._pace_origin) / dt) - self.sim.steps
         if due <= 0:
-            next_step = self._pace_origin + (self.sim.steps + 1) * dt
-            self._take_commands(max(0.0, next_step - now))
+            self._loop.sleep(self._pace_origin + (self.sim.steps + 1) * dt - now)
             return
+        self._take_queued_commands()
         allowed = self._steps_allowed(now)
         if due > allowed + self.max_catchup_steps:  # held back: drop the lead the limbs cannot follow
             dropped = due - allowed - self.max_catchup_steps
@@ -457,7 +460,6 @@ class SimBridge(Node):
             self._apply_and_step()
         self._publish()
         self.timer.stop(steps=steps)
-        self._take_commands_if_behind()
 
     def _steps_allowed(self, now: float) -> int:
         """Steps the live limbs let robot time take (pace_lead_s past the oldest latest command); a limb silent for
