@@ -12,7 +12,9 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/launch', glob('launch/*.py')),
-        ('share/' + package_name + '/config', glob('../../config/*')),
+        # config -> ../../config (a link in git): data files relative to the package, so a colcon
+        # --symlink-install links them from its build folder, not from ../../config (outside every build folder)
+        ('share/' + package_name + '/config', sorted(glob('config/*'))),
     ],
     install_requires=["setuptools", "numpy", 'matplotlib', 'pyyaml'],
     zip_safe=False,

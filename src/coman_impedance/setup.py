@@ -10,7 +10,9 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
-        ('share/' + package_name + '/config', ['../../config/impedance_profiles.yaml']),
+        # config -> ../../config (a link in git); impedance.yaml: the gains impedance_node starts with when no
+        # parameters file gives them (ros2 run coman_impedance impedance_node --ros-args -p limb:=left_arm)
+        ('share/' + package_name + '/config', ['config/impedance.yaml', 'config/impedance_profiles.yaml']),
     ],
     install_requires=["setuptools", "numpy", 'pin', 'pyyaml', 'scipy'],
     zip_safe=False,

@@ -10,7 +10,7 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
-        ('share/' + package_name + '/config', ['../../config/wbc_stack.yaml']),
+        ('share/' + package_name + '/config', ['config/wbc_stack.yaml']),  # config -> ../../config (a link in git)
     ],
     install_requires=["setuptools", "numpy", 'pin', 'proxsuite', 'qpsolvers', 'daqp', 'ruckig', 'pyyaml'],
     zip_safe=False,

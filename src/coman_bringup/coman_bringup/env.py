@@ -2,6 +2,8 @@
 
 Every process the `coman` command or a test starts gets `graph_env()`: localhost-only discovery, Fast DDS with
 the project's discovery profile, an ament prefix for the pip install, its own ROS_DOMAIN_ID and log directory.
+The variables that are the graph's and not the process's (`graph_settings`) are also what launch/coman.launch.py
+sets, so `ros2 launch` and `coman up` start the nodes in the same environment.
 """
 from __future__ import annotations
 
@@ -10,24 +12,34 @@ import sys
 import tempfile
 from pathlib import Path
 
-_SOURCE_ROOT = Path(__file__).resolve().parents[3]
+from coman_ros.config import config_dir as shared_config_dir
+from coman_ros.config import config_file as shared_config_file
 
 
 def config_dir() -> Path:
-    """config/ of the source checkout (development install), else the copy installed in share/coman_bringup."""
-    source = _SOURCE_ROOT / "config"
-    if (source / "fastdds_localhost.xml").is_file():
-        return source
-    from ament_index_python.packages import get_package_share_directory
-
-    return Path(get_package_share_directory("coman_bringup")) / "config"
+    """config/ of the source checkout (development install), else the copy installed in share/coman_bringup
+    (coman_ros.config: the one rule, which the nodes use too)."""
+    return shared_config_dir("coman_bringup")
 
 
 def config_file(name: str) -> Path:
-    path = config_dir() / name
-    if not path.is_file():
-        raise FileNotFoundError(f"no config file {name} in {config_dir()}")
-    return path
+    return shared_config_file(name, "coman_bringup")
+
+
+def graph_settings(profile: str = "fastdds_localhost.xml", base=None) -> dict:
+    """The variables every process of the graph gets, whoever starts it: the `coman` command and the tests
+    (through graph_env) and launch/coman.launch.py (as SetEnvironmentVariable actions). A value `base` (default
+    os.environ) already has is kept where a user may choose it (discovery range, thread counts)."""
+    base = os.environ if base is None else base
+    return {
+        "ROS_AUTOMATIC_DISCOVERY_RANGE": base.get("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST"),
+        "RMW_IMPLEMENTATION": "rmw_fastrtps_cpp",
+        "FASTRTPS_DEFAULT_PROFILES_FILE": str(config_file(profile)),
+        # one BLAS thread per process: the graph is many small processes on few cores
+        "OMP_NUM_THREADS": base.get("OMP_NUM_THREADS", "1"),
+        "OPENBLAS_NUM_THREADS": base.get("OPENBLAS_NUM_THREADS", "1"),
+        "PYTHONUNBUFFERED": base.get("PYTHONUNBUFFERED", "1"),
+    }
 
 
 def graph_env(domain_id: int | None = None, log_dir: str | os.PathLike | None = None, base=None,
@@ -35,21 +47,15 @@ def graph_env(domain_id: int | None = None, log_dir: str | os.PathLike | None = 
     """Environment for one process of the graph (a copy of `base`, default os.environ, with our settings);
     `profile`: the Fast DDS profile in config/ (fastdds_offboard.xml for an IK on another computer)."""
     env = dict(os.environ if base is None else base)
+    env.update(graph_settings(profile, env))
     prefix = env.get("VIRTUAL_ENV") or sys.prefix
-    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = env.get("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    env["RMW_IMPLEMENTATION"] = "rmw_fastrtps_cpp"
     paths = [p for p in env.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p]
     if prefix not in paths:
         paths.insert(0, prefix)
     env["AMENT_PREFIX_PATH"] = os.pathsep.join(paths)
-    env["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(config_file(profile))
     env["ROS_LOG_DIR"] = str(log_dir or env.get("ROS_LOG_DIR") or Path(tempfile.gettempdir()) / "coman_ros_logs")
     if domain_id is not None:
         env["ROS_DOMAIN_ID"] = str(int(domain_id))
-    # one BLAS thread per process: the graph is many small processes on few cores
-    env.setdefault("OMP_NUM_THREADS", "1")
-    env.setdefault("OPENBLAS_NUM_THREADS", "1")
-    env.setdefault("PYTHONUNBUFFERED", "1")
     return env
 
 

@@ -1,35 +1,32 @@
-"""ros2 launch coman_bringup coman.launch.py [mode:=realtime|lockstep] [ik:=true|false]
+"""ros2 launch coman_bringup coman.launch.py [mode:=paced|realtime|lockstep] [ik:=true|false]
 
 For machines with a ROS 2 Jazzy install (launch_ros is not on PyPI; on pip-only machines use `coman up`,
-which starts the same processes with the same parameters).
+which starts the same processes with the same parameters). The nodes' environment (localhost discovery, Fast DDS
+and its discovery profile, one BLAS/OpenMP thread per process, unbuffered output) comes from
+coman_bringup.env.graph_settings, the function `coman up` uses too; the parameters files from the same config/.
 """
-import os
-
-from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, SetEnvironmentVariable
 from launch.conditions import IfCondition
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
-LIMBS = ("waist", "right_leg", "left_leg", "right_arm", "left_arm")  # coman_description.LIMBS
+from coman_bringup.env import config_file, graph_settings
+from coman_description.robot import LIMBS
 
 
 def generate_launch_description():
-    config = os.path.join(get_package_share_directory("coman_bringup"), "config")
     mode = LaunchConfiguration("mode")
-    nodes = [
-        DeclareLaunchArgument("mode", default_value="realtime", description="realtime or lockstep"),
+    actions = [
+        DeclareLaunchArgument("mode", default_value="paced", description="paced|realtime|lockstep"),
         DeclareLaunchArgument("ik", default_value="true", description="start the whole-body IK"),
-        SetEnvironmentVariable("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST"),
-        SetEnvironmentVariable("FASTRTPS_DEFAULT_PROFILES_FILE", os.path.join(config, "fastdds_localhost.xml")),
-        Node(package="coman_sim_bridge", executable="sim_bridge_node", name="sim_bridge", output="screen",
-             parameters=[os.path.join(config, "sim_bridge.yaml"), {"mode": mode}]),
     ]
+    actions += [SetEnvironmentVariable(name, value) for name, value in graph_settings().items()]
+    actions.append(Node(package="coman_sim_bridge", executable="sim_bridge_node", name="sim_bridge", output="screen",
+                        parameters=[str(config_file("sim_bridge.yaml")), {"mode": mode}]))
     for limb in LIMBS:
-        nodes.append(Node(package="coman_impedance", executable="impedance_node", namespace="impedance", name=limb,
-                          output="screen",
-                          parameters=[os.path.join(config, "impedance.yaml"), {"limb": limb}]))
-    nodes.append(Node(package="coman_wbc", executable="wbc_node", name="wbc", output="screen",
-                      parameters=[os.path.join(config, "wbc.yaml")], condition=IfCondition(LaunchConfiguration("ik"))))
-    return LaunchDescription(nodes)
+        actions.append(Node(package="coman_impedance", executable="impedance_node", namespace="impedance", name=limb,
+                            output="screen", parameters=[str(config_file("impedance.yaml")), {"limb": limb}]))
+    actions.append(Node(package="coman_wbc", executable="wbc_node", name="wbc", output="screen",
+                        parameters=[str(config_file("wbc.yaml"))], condition=IfCondition(LaunchConfiguration("ik"))))
+    return LaunchDescription(actions)
