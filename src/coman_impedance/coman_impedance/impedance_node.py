@@ -232,26 +232,27 @@ class ImpedanceNode(Node):
     def close(self) -> None:
         self._sampler.destroy()
 
-    def _take_inputs(self) -> None:
+    def _take_inputs(self, step_stamp_ns: int | None) -> None:
         """The sampled inputs since the last tick (the newest solution; the sensors' samples in order), in the
-        order the controller needs them."""
+        order the controller needs them. A sensor's queue is read up to its sample of the step `step_stamp_ns`
+        (the joint state's: the bridge publishes a step's sensors before its joint state, and nothing newer can be
+        there yet), so the usual tick costs one take per sensor, not one more to find its queue empty."""
         data = self._solution_input.take()  # (depth 1: the newest)
         if data is not None:
             self._on_solution(data)
-        for data in self._imu_input.queued():
-            self._on_imu(data)
+        _take_up_to(self._imu_input, self._on_imu, step_stamp_ns)
         for foot, sampled in enumerate(self._foot_inputs):
-            for data in sampled.queued():
-                self._on_foot_wrench(foot, data)
+            _take_up_to(sampled, lambda d, foot=foot: self._on_foot_wrench(foot, d), step_stamp_ns)
 
     def on_joint_state_bytes(self, data: bytes) -> None:
         """One /joint_states (serialized): the sampled inputs, then the law, then the command."""
-        self._take_inputs()
         try:
             msg = self._joint_states_decoder.decode(data)
         except CdrError as err:
+            self._take_inputs(None)
             self._warn.warn("joint_states", f"/joint_states rejected: malformed ({err}); no command for this one")
             return
+        self._take_inputs(msg.stamp_ns)
         reason = self._joint_states.read(msg)
         if reason:
             self._warn.warn("joint_states", f"/joint_states rejected: {reason}; no command for this one")
@@ -314,25 +315,38 @@ class ImpedanceNode(Node):
         elif self.controller.setpoint.state != self._setpoint_state:
             self._log_setpoint_change(self.controller.setpoint.state)
 
-    def _on_imu(self, data: bytes) -> None:
+    def _on_imu(self, data: bytes) -> int | None:
+        """An IMU sample; its stamp [ns] (None if malformed)."""
         try:
             msg = decode_imu(data)
         except CdrError as err:
             self._warn.warn("imu", f"/imu/data rejected: malformed ({err}); keeping the last orientation")
-            return
+            return None
         reason = self.controller.set_base_orientation(msg.orientation, _stamp_s(msg.header.stamp))  # x y z w
         if reason:
             self._warn.warn("imu", f"/imu/data rejected: {reason}; keeping the last orientation")
+        return msg.stamp_ns
 
-    def _on_foot_wrench(self, foot: int, data: bytes) -> None:
+    def _on_foot_wrench(self, foot: int, data: bytes) -> int | None:
+        """A foot F/T sample; its stamp [ns] (None if malformed)."""
         try:
             msg = decode_wrench_stamped(data)
         except CdrError as err:
             self._warn.warn(f"ft{foot}", f"/ft/{FOOT_FT_SENSORS[FEET[foot]]} rejected: malformed ({err})")
-            return
+            return None
         reason = self.controller.set_foot_force(foot, float(msg.force[2]), _stamp_s(msg.header.stamp))
         if reason:
             self._warn.warn(f"ft{foot}", f"/ft/{FOOT_FT_SENSORS[FEET[foot]]} rejected: {reason}")
+        return msg.stamp_ns
+
+
+def _take_up_to(sampled, handle, stamp_ns: int | None) -> None:
+    """`handle(data)` (which returns the sample's stamp) for each queued sample, oldest first, until the one stamped
+    `stamp_ns` or an empty queue; at most the queue's depth."""
+    for _ in range(SENSOR_QOS.depth):
+        data = sampled.take()
+        if data is None or handle(data) == stamp_ns:
+            return
 
 
 def main(args=None) -> int:

@@ -73,14 +73,9 @@ class _Outputs:
         self.clock_pub = node.create_publisher(Clock, "/clock", 1)
 
     def publish(self, sim: Simulation, with_clock: bool) -> None:
+        """The step's sensors first and /joint_states last: a limb woken by a joint state finds the IMU and F/T
+        samples of the same step already in its queues."""
         t_ns = sim.time_ns
-        js = self.joint_states
-        js.set_stamp(t_ns)
-        np.copyto(js.position, sim.q)
-        np.copyto(js.velocity, sim.qdot)
-        np.copyto(js.effort, sim.tau)
-        self.joint_states_pub.publish(js.data())
-
         quat_wxyz, gyro, acc = sim.imu()
         imu = self.imu
         imu.set_stamp(t_ns)
@@ -110,6 +105,13 @@ class _Outputs:
         if with_clock:
             self.clock.set_stamp(t_ns)
             self.clock_pub.publish(self.clock.data())
+
+        js = self.joint_states
+        js.set_stamp(t_ns)
+        np.copyto(js.position, sim.q)
+        np.copyto(js.velocity, sim.qdot)
+        np.copyto(js.effort, sim.tau)
+        self.joint_states_pub.publish(js.data())
 
 
 class SimBridge(Node):
