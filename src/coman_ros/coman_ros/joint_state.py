@@ -23,6 +23,7 @@ class JointStateReader:
         self.received = np.zeros(n, dtype=bool)
         self._cached_names: list | None = None
         self._cached_map: np.ndarray | None = None  # message index -> our slot (-1: not ours)
+        self._in_order: list | None = None  # the name list that is exactly `joint_names`, in order (the fast path)
 
     def _map(self, names) -> tuple[np.ndarray | None, str | None]:
         if names == self._cached_names:
@@ -44,6 +45,8 @@ class JointStateReader:
         name is an error.
         """
         names = msg.name
+        if names is self._in_order:  # the same list object as last time (coman_ros.cdr keeps it): no mapping
+            return self._read_in_order(msg)
         slots, err = self._map(names)
         if err:
             return err
@@ -69,6 +72,21 @@ class JointStateReader:
         for f in self.fields:
             self.values[f][slots[ours]] = self._scratch[f][slots[ours]]
         self.received[slots[ours]] = True
+        if n_msg == len(self.joint_names) and (slots == np.arange(n_msg)).all():
+            self._in_order = names
+        return None
+
+    def _read_in_order(self, msg) -> str | None:
+        """`read` for a message naming exactly our joints in our order (checked once for this name list)."""
+        n = len(self.joint_names)
+        for f in self.fields:
+            data = getattr(msg, f)
+            if len(data) != n:
+                return f"{f} has {len(data)} values for {n} names"
+            if not np.isfinite(data).all():
+                return f"{f} contains NaN or inf"
+        for f in self.fields:
+            np.copyto(self.values[f], getattr(msg, f))
         return None
 
 
