@@ -8,7 +8,6 @@ teleop wrist phase is left out for time (the restart phase drives the wrist thro
 """
 from __future__ import annotations
 
-import importlib.util
 import json
 import os
 import subprocess
@@ -18,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import rosbags  # noqa: F401  (requirements.txt pins it: a missing one fails here, it is not skipped)
 
 from coman_bringup.bag import BagWriter, bag_info, read_messages
 from coman_bringup.report import frame_positions, ground_truth_series
@@ -25,8 +25,6 @@ from coman_bringup.scenario import polygon_margin, support_geometry
 from coman_description import load_description
 
 DESC = load_description()
-HAVE_ROSBAGS = importlib.util.find_spec("rosbags") is not None  # requirements.txt; without it no bag is written
-needs_rosbags = pytest.mark.skipif(not HAVE_ROSBAGS, reason="rosbags (PyPI) is not installed")
 DEMO_TIMEOUT_S = 420.0  # wall; a run takes ~2 min on the 2 shared cores
 
 
@@ -43,7 +41,7 @@ class DemoRun:
     def start(self, domain: int):
         argv = [sys.executable, "-m", "coman_bringup.demo", "--phases", "beta,balance,restart", "--stand", "1.0",
                 "--beta", "0.5", "--beta-settle", "1.5", "--lift-hold", "0.4", "--settle", "0.3", "--out", str(self.out),
-                "--domain", str(domain)] + (["--bag", str(self.bag)] if HAVE_ROSBAGS else [])
+                "--domain", str(domain), "--bag", str(self.bag)]
         with open(self.log, "wb") as log:
             t0 = time.monotonic()
             proc = subprocess.Popen(argv, stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
@@ -150,7 +148,6 @@ def test_swing_foot_rises_5cm_and_comes_back_down_with_the_robot_standing(demo):
     assert s["fell"] is False
 
 
-@needs_rosbags
 def test_demo_bag_reads_back_with_every_topic_and_its_messages(demo):
     s = demo.summary
     info = bag_info(demo.bag)
@@ -192,7 +189,6 @@ def test_demo_bag_reads_back_with_every_topic_and_its_messages(demo):
 
 
 # ============================================================================================ without DDS
-@needs_rosbags
 def test_bag_writer_round_trip_of_raw_cdr(tmp_path):
     bag = BagWriter(tmp_path / "b")
     assert bag.add_topic("/joint_states", "sensor_msgs/msg/JointState")

@@ -267,7 +267,7 @@ def test_imu_orientation_gives_the_waist_orientation_and_unusable_samples_are_re
 
 def test_gravity_and_imu_conventions_match_the_simulation(gravity):
     """MuJoCo (built from the same URDF) agrees: gravity torques of the hanging robot and the IMU -> Waist map."""
-    simulation = pytest.importorskip("coman_sim_bridge.simulation")
+    from coman_sim_bridge import simulation  # the project's own module: a failure to import is a failure
     import mujoco
 
     sim = simulation.Simulation()
@@ -477,7 +477,7 @@ def test_coman_stands_10_s_in_simulation_with_one_step_of_delay(damped_arm):
     """All five limbs run the library on the simulated sensors; the torque computed from the state at t_k is
     applied in the step after next (one step of delay). Optionally one arm gets the bridge's watchdog damping
     only (its controller is dead) and falls: the rest must keep standing."""
-    simulation = pytest.importorskip("coman_sim_bridge.simulation")
+    from coman_sim_bridge import simulation  # the project's own module: a failure to import is a failure
     from coman_sim_bridge.watchdog import damping_gains
 
     sim = simulation.Simulation()

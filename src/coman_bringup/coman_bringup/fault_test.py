@@ -514,10 +514,28 @@ def allow_list_check(run: FaultRun, link, probe: Probe, env_other: dict, seconds
                                                                       - ref_before)),
                "all_alive": all(run.graph.status().values())})
     run.graph.stop_all()
-    link.allow_all("robot")
-    link.allow_all("ik")
+    remove_allow_list(link)
     off = _impostor(run, link, probe, min(seconds, 4.0), env_other, "impostor_control")
     return {"allow_list_on": on, "allow_list_off_control": off}
+
+
+def static_peers(link) -> dict[str, str]:
+    """ROS_STATIC_PEERS of each host of the offboard run (discovery is unicast: LOCALHOST plus these): the robot
+    and the IK name each other only; the third host names both (the worst case: it knows their addresses)."""
+    a = link.address
+    return {"robot": a["ik"], "ik": a["robot"], "other": f"{a['robot']};{a['ik']}"}
+
+
+def apply_allow_list(link) -> None:
+    """The network allow-list of the offboard run: the robot exchanges packets with the IK's host only, and the
+    IK's host with the robot only (netns.Link.allow_only); the third host stays on the whole link."""
+    link.allow_only("robot", "ik")
+    link.allow_only("ik", "robot")
+
+
+def remove_allow_list(link) -> None:
+    link.allow_all("robot")
+    link.allow_all("ik")
 
 
 def offboard_child(spec: dict) -> int:
@@ -539,8 +557,9 @@ def offboard_child(spec: dict) -> int:
         run = FaultRun(graph, rec, run_dir, stop)
         try:
             start_graph(graph, rec, ik=False)
+            peers = static_peers(link)
             env_ik = graph_env(domain, run_dir / "ros_logs", profile=profile,
-                               base={**graph.env, "ROS_STATIC_PEERS": link.address["robot"]})
+                               base={**graph.env, "ROS_STATIC_PEERS": peers["ik"]})
             argv = link.exec_prefix("ik") + node_argv("wbc_node", ("wbc.yaml",), IK_PARAMS, name="wbc")
             graph.nodes["wbc"] = NodeProcess("wbc", argv, env_ik, run_dir / "logs" / "wbc.log").start()
             run.wait_ik_running()
@@ -549,7 +568,7 @@ def offboard_child(spec: dict) -> int:
                 result["cuts"].append(link_cut(run, link, float(cut), k, spec.get("cut_robot_time", True)))
             if spec.get("allow_list", True):
                 env_other = graph_env(domain, run_dir / "ros_logs", profile=profile, base={
-                    **graph.env, "ROS_STATIC_PEERS": f"{link.address['robot']};{link.address['ik']}"})
+                    **graph.env, "ROS_STATIC_PEERS": peers["other"]})
                 result["allow_list"] = allow_list_check(run, link, probe, env_other)
         except DemoError as exc:
             result["error"] = str(exc)
@@ -573,8 +592,7 @@ def run_offboard(run_dir: Path, domain: int, cuts, allow_list: bool = True, cut_
         out(f"coman fault-test: offboard IK and allow-list SKIPPED: {reason}")
         return {"skipped": reason}
     with Link() as link:
-        link.allow_only("robot", "ik")
-        link.allow_only("ik", "robot")
+        apply_allow_list(link)
         out(f"coman fault-test: offboard: robot {link.address['robot']}, IK {link.address['ik']}, other host "
             f"{link.address['other']} on one switch (namespaces {', '.join(link.namespace.values())}, {link.switch})")
         result_path = run_dir / "offboard_result.json"
@@ -582,7 +600,7 @@ def run_offboard(run_dir: Path, domain: int, cuts, allow_list: bool = True, cut_
                 "cuts": list(cuts), "allow_list": allow_list, "cut_robot_time": cut_robot_time, "profile": profile,
                 "result": str(result_path)}
         env = graph_env(domain, run_dir / "ros_logs", profile=profile,
-                        base={**os.environ, "ROS_STATIC_PEERS": link.address["ik"]})
+                        base={**os.environ, "ROS_STATIC_PEERS": static_peers(link)["robot"]})
         argv = link.exec_prefix("robot") + [sys.executable, "-m", "coman_bringup.fault_test", "--offboard-child",
                                             json.dumps(spec)]
         subprocess.run(argv, env=env, timeout=600 + 30 * sum(cuts))
