@@ -3,6 +3,7 @@ scenario at a small size; the full-size figures come from `coman fault-test`, do
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from coman_bringup.fault_test import IkCycle, run_ik_restarts, start_graph
 from coman_bringup.report import stand_summary
@@ -17,13 +18,20 @@ def test_ik_kill_and_restart_cycles_keep_the_robot_standing_and_resume_without_a
     summary = stand_summary(fault_run.rec, wall_time_s=1.0)
     assert summary["fell"] is False
     stamps = fault_run.rec.array("solution")[:, 0]
-    for row, kill in zip(rows, [t for name, t in fault_run.marks.items() if name.startswith("kill_")]):
+    marks = fault_run.marks
+    for k, row in enumerate(rows):
+        kill, restart = marks[f"kill_{k}"], marks[f"restart_{k}"]
         assert row["pelvis_drop_mm"] < 10.0
         # the restarted IK seeds from the setpoints the limbs held and ramps its last level in
         assert row["restart_jump_rad"] < 1e-3
-        # it really was down: no solution stamped between the kill and the dead time's end
-        assert not np.any((stamps > kill + 0.01) & (stamps < kill + cycle.dead_s))
-        assert row["ik_down_s"] >= cycle.dead_s
+        # it really was down: no solution stamped between the kill and the restart (held at least dead_s)
+        assert restart - kill >= cycle.dead_s
+        assert not np.any((stamps > kill + 0.01) & (stamps < restart))
+        # the down time runs to the restarted IK's first solution, measured here from the recorded stamps: not
+        # its newest one when the fault test's wait returned, and no earlier than the new process was started
+        first_new = stamps[stamps > restart].min()
+        assert row["ik_down_s"] == pytest.approx(first_new - kill, abs=1e-9), (row["ik_down_s"], first_new - kill)
+        assert row["ik_down_s"] > restart - kill
         assert np.isfinite(row["ik_startup_s"]) and row["ik_startup_s"] > 0.0
         assert {"start_to_node_s", "node_to_seeded_s", "seeded_to_first_solution_s"} <= set(row)
         # the restarted IK tracks the operator's twist again

@@ -131,13 +131,27 @@ def test_any_finite_measured_state_gives_a_finite_torque_within_the_effort_limit
 @FUZZ
 @given(twist=st.lists(any_float, min_size=0, max_size=7), linear=st.floats(0.0, 10.0),
        angular=st.floats(0.0, 10.0))
-def test_teleop_relays_only_finite_twists(twist, linear, angular):
+def test_teleop_relays_every_finite_twist_and_rejects_exactly_the_others(twist, linear, angular):
+    """A valid twist (6 finite values, finite once scaled) is relayed, scaled, never refused; an invalid one is
+    refused with its own reason."""
     relay = Relay("r_wrist", linear, angular)
-    try:
-        out = relay.twist(twist)
-    except ValueError as exc:
-        assert str(exc)
+    scaled = [v * linear for v in twist[:3]] + [w * angular for w in twist[3:]]
+    if len(twist) != 6:
+        expected = f"a twist has 6 values, got {len(twist)}"
+    elif not all(math.isfinite(v) for v in twist):
+        expected = "twist contains NaN or inf"
+    elif not all(math.isfinite(v) for v in scaled):
+        expected = "twist overflows once scaled"
+    else:
+        expected = None
+    if expected is not None:
+        with pytest.raises(ValueError) as refused:
+            relay.twist(twist)
+        assert str(refused.value).startswith(expected), (str(refused.value), expected)
         return
-    assert len(twist) == 6
-    for _, sent in out:
-        assert len(sent) == 6 and all(math.isfinite(v) for v in sent)
+    out = relay.twist(twist)  # must not raise
+    if all(v == 0.0 for v in twist):
+        assert out == [("r_wrist", tuple(scaled))]  # the first zero is sent (the task stops); repeats are not
+        assert relay.twist(twist) == []
+    else:
+        assert out == [("r_wrist", tuple(scaled))]

@@ -152,12 +152,21 @@ def test_follows_the_solution_and_holds_the_last_setpoint_when_it_stops(graph, r
         command = bridge.step(t, q, repeat=send_solution)
     np.testing.assert_allclose(command.velocity, 0.1)
     assert (np.asarray(command.effort) != 0.0).any()
-    # the IK dies: after setpoint_timeout (0.1 s) of robot time the velocity drops, the position stays
-    for _ in range(150):
-        t += 0.001
-        command = bridge.step(t, q)
-    np.testing.assert_array_equal(command.position, target[index])
-    np.testing.assert_array_equal(command.velocity, 0.0)
+    # the IK dies: after setpoint_timeout (0.1 s) of robot time the velocity drops, not before; the position
+    # stays. The last solution was sent for the state stamped t and taken at t or at the next state (it may come
+    # after its state): the velocity stays through t + 0.099 and is 0 from t + 0.103 (the steps between: the
+    # timeout's boundary, within float rounding of the stamps, and the solution's one-step uncertainty)
+    last_sent = t
+    velocities = {}
+    for k in range(1, 151):
+        command = bridge.step(round(last_sent + 0.001 * k, 6), q)
+        velocities[k] = np.asarray(command.velocity)
+        np.testing.assert_array_equal(command.position, target[index])
+    for k, velocity in velocities.items():
+        if k <= 99:
+            np.testing.assert_allclose(velocity, 0.1, err_msg=f"qdot_d dropped {k} ms after the last solution")
+        elif k >= 103:
+            np.testing.assert_array_equal(velocity, 0.0, err_msg=f"qdot_d still set {k} ms after the last solution")
 
 
 def test_rejects_malformed_solutions_keeps_the_setpoint_and_finite_torques(graph, ros_node):
@@ -229,6 +238,7 @@ def test_gain_parameters_are_range_checked_and_stability_checked(graph, ros_node
     sag = DESC.index(["WaistSag"])[0]
     q = DESC.home.copy()
     bridge.step(0.001, q)
+    bridge.step(0.3, q)  # robot time in jumps the wall time allows: the limb's clock takes none beyond 0.5 s at once
     before = bridge.step(0.6, q)
     gravity_before = gravity.compute(q, (False, False))[sag]
     q[sag] -= 0.01

@@ -64,12 +64,21 @@ def steps_per_tick(t: np.ndarray, values: np.ndarray, dt: float = 0.001) -> np.n
 
 
 def last_applied_command(t, tau, consecutive, on_damping, first_damped: float, last_recorded: float) -> float:
-    """The stamp of a limb's last command the bridge applied before its watchdog damped it: the last step where the
-    limb's torque changed other than by the damping law (the dying node's last commands may never reach the
-    recorder; they die with it), or the last recorded command if later."""
+    """The stamp of the state a limb's last applied command answered (a command's stamp), before its watchdog
+    damped it: the state before the last step where the limb's torque changed other than by the damping law
+    (that step applied the command answering it; the dying node's last commands may never reach the recorder,
+    they die with it), or the last recorded command if later."""
     changed = (np.any(np.abs(np.diff(tau, axis=0)) > 1e-12, axis=1) & (t[:-1] < first_damped) & consecutive
                & ~on_damping)
-    return max(last_recorded, float(t[1:][changed].max())) if changed.any() else last_recorded
+    return max(last_recorded, float(t[:-1][changed].max())) if changed.any() else last_recorded
+
+
+def damping_delay(first_damped: float, last_command: float, dt: float = 0.001) -> float:
+    """Robot time from a limb's last command (the stamp of the state it answered) to the start of the first step
+    whose torques are the damping law (the state stamped `first_damped` reports the step that ends there). The
+    watchdog's rule makes it exactly its timeout: a limb whose last answer was to t_a gets damping from the step
+    that starts at t_a + timeout (coman_sim_bridge.watchdog)."""
+    return first_damped - dt - last_command
 
 
 def _stamp(msg) -> float:
@@ -168,7 +177,7 @@ def ik_restart_cycle(run: FaultRun, k: int, cfg: IkCycle) -> dict:
     run.dead_ok.add("wbc")
     graph.nodes["wbc"].kill()
     run.event(f"cycle {k + 1}: kill -9 wbc", mark=f"kill_{k}")
-    t_kill = run.now
+    t_kill = run.marks[f"kill_{k}"]  # the kill's robot time, as the event says (run.now may have moved on)
     run.wait(until=t_kill + cfg.dead_s, every=push)
     held = run.held_setpoints()
     n_before = rec.count("solution")
@@ -280,7 +289,7 @@ def run_limb_failure(run: FaultRun, limb: str = "right_arm", dead_s: float = 1.0
     diffs = steps_per_tick(t[window], tau[window][:, idx])
     steps = diffs.max() if window.sum() > 1 else np.nan
     at, joint = np.unravel_index(int(np.argmax(diffs)), diffs.shape) if window.sum() > 1 else (0, 0)
-    return {"limb": limb, "damping_delay_s": float(damped[0] - last_command) if len(damped) else np.nan,
+    return {"limb": limb, "damping_delay_s": float(damping_delay(damped[0], last_command)) if len(damped) else np.nan,
             "restart_torque_step_Nm": float(steps), "limb_gravity_torque_Nm": float(np.abs(cmd_tau[-1]).max()),
             "restart_torque_step_at_s": float(t[window][at + 1] - first_new),
             "restart_torque_step_joint": desc.limbs[limb][int(joint)],
@@ -742,7 +751,8 @@ def _limb_rows(rows, row, limb, setting: str, limits: Limits) -> None:
     if limb and "damping_delay_s" in limb:
         rows.append(f"{limb['limb']} impedance node kill -9 and restart, {setting}")
         row("watchdog: last command -> first damped step [ms, robot time]", 1e3 * limb["damping_delay_s"],
-            f"<= {1e3 * limits.damping_delay_s:g} + 1 step", limb["damping_delay_s"] <= limits.damping_delay_s + 0.0015)
+            f"{1e3 * limits.damping_delay_s:g} (+- 0.5 step)",
+            abs(limb["damping_delay_s"] - limits.damping_delay_s) < 0.0005)
         row("falls", int(limb["run"]["fell"]), "0", not limb["run"]["fell"])
         row("pelvis drop over the run [mm]", limb["run"]["pelvis_height_drop_mm"], f"< {limits.pelvis_drop_mm:g}",
             limb["run"]["pelvis_height_drop_mm"] < limits.pelvis_drop_mm)

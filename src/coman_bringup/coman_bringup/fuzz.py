@@ -159,7 +159,9 @@ class Monitor(BackgroundNode):
         if msg.header.frame_id == FUZZ_MARK:
             return
         self.latest_joint_stamp = _stamp_ns(msg) / NS
-        self._check("/joint_states", msg, "all", ("effort",))  # the torque the bridge applied, after clamping
+        # the torque the bridge applied, each joint against its own limit: the bridge's clamp, which the fuzzer's
+        # forged "huge torque" commands exercise (what the limbs command is checked on their own topics)
+        self._check("/joint_states", msg, "all", ("effort",))
 
     def _on_solution_raw(self, raw: bytes):
         if not _is_fuzz_mark(raw):
