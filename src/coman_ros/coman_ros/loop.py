@@ -20,7 +20,7 @@ from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
 from coman_ros.sampled import SampledInput
 
-POLL_PERIOD_S = 0.01  # the executor (parameter services, timers) is served at least this often while waiting
+POLL_PERIOD_S = 0.02  # the executor (parameter services, timers) is served at least this often while waiting
 NS = 1_000_000_000
 
 

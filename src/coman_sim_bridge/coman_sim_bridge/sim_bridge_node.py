@@ -180,7 +180,9 @@ class SimBridge(Node):
         self._decoders = [JointStateDecoder() for _ in LIMBS]
         self._loop = None
         self._pushed: set[str] = set()  # bodies under an external wrench
-        self.create_subscription(WrenchStamped, "/sim/external_wrench", self._on_external_wrench, 10)
+        # Pushes are sampled with /clock (every clock_every_steps steps), in order: a streamed or flooded push costs
+        # at most its queue's depth in takes per /clock, never a callback per message.
+        self._external_wrench_input = self._sampler.subscribe(WrenchStamped, "/sim/external_wrench", 10)
 
         # main-loop state
         self._executor = None
@@ -389,7 +391,11 @@ class SimBridge(Node):
         self.sim.step(self._torque)
 
     def _publish(self) -> None:
-        self.outputs.publish(self.sim, with_clock=self.sim.steps % self.clock_every_steps == 0)
+        with_clock = self.sim.steps % self.clock_every_steps == 0
+        if with_clock:
+            for push in self._external_wrench_input.queued():
+                self._on_external_wrench(push)
+        self.outputs.publish(self.sim, with_clock=with_clock)
 
     def _lockstep_step(self) -> None:
         self.timer.start()
