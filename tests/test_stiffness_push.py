@@ -26,7 +26,10 @@ def test_pushed_wrist_deflects_as_the_achieved_stiffness_and_most_along_the_soft
                 rec.wait_for(lambda: rec.latest_joint_stamp > 0.0, 120.0)
                 ok, why = scenario.params.set("stiffness", bad)
             assert not ok and reason in why, (bad, why)
-        assert scenario.results == []
+        # nothing was sent to the arm: every request sent is announced on /cartesian_stiffness/result (transient
+        # local, in order) before it goes to the limb. Checked below, once the good request's result arrived
+        # (run_cases waits for it): a result of a refused request would have come before it.
+        assert rec.wait_for(lambda: rec.node.count_publishers("/cartesian_stiffness/result") > 0, 60.0)
         # bad pushes are refused by the bridge with a warning
         for frame, force in (("nowhere", 5.0), ("r_wrist", float("nan")), ("r_wrist", 1e4)):
             msg = scenario._Wrench()
@@ -39,6 +42,8 @@ def test_pushed_wrist_deflects_as_the_achieved_stiffness_and_most_along_the_soft
         rec.close()
     stiff, soft = case.pushes
     assert case.status["applied"] == "true"
+    requested = [{kv.key: kv.value for kv in r.values}["requested"] for r in scenario.results]
+    assert requested and set(requested) == {case.status["requested"]}, requested  # the good request's only
     assert float(case.status["compliance_error"]) < float(case.status["naive_compliance_error"])
     for push in (stiff, soft):
         assert push.error_vs_achieved < 0.2, push.row()  # the measured deflection vector, against C_achieved f
