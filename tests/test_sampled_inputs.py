@@ -32,10 +32,14 @@ def nodes(domain_id):
     rclpy.try_shutdown(context=context)
 
 
-def _publish(publisher, values, settle_s=0.3):
+def _publish(publisher, values, timeout_s=10.0):
+    """Publish `values`, then wait until every matched (reliable) reader acknowledged all of them: they are in
+    the reader's queue in DDS (what its depth kept of them), nothing is still on its way."""
+    from rclpy.duration import Duration
+
     for v in values:
         publisher.publish(Int64(data=v))
-    time.sleep(settle_s)
+    assert publisher.wait_for_all_acked(Duration(seconds=timeout_s)), "the readers did not acknowledge in time"
 
 
 def _wait_matched(publisher, count=1, timeout_s=10.0):

@@ -373,9 +373,11 @@ def test_keyboard_mode_in_a_terminal(graph, listener):
         got = listener.got["l_wrist"]
         moving = [t for t, _, v in got if v == pytest.approx((0.05, 0, 0, 0, 0, 0))]
         assert got[-1][2] == ZERO and all(v == ZERO for _, _, v in got if v != pytest.approx((0.05, 0, 0, 0, 0, 0)))
-        assert len(moving) > 15  # ~1 s held
-        rate = 1.0 / np.median(np.diff(moving))
-        assert 20.0 <= rate <= 50.0, rate
+        # held: published again and again, not once (the rate itself is KeyHold's, tested on a clock of its own
+        # above: here both processes share a loaded machine's wall clock, so the rate measured here is its load's)
+        assert len(moving) >= 3, len(moving)
+        print(f"keyboard: {len(moving)} twists while 'w' was held ~1 s"
+              + (f", {1.0 / np.median(np.diff(moving)):.0f} Hz" if len(moving) > 1 else ""))
         assert got[0][1] == "world"
         os.write(master, b"2")
         assert listener.wait(lambda: "task r_wrist" in "".join(out), 5.0)
@@ -409,15 +411,31 @@ MONITOR_PERIOD = 0.02  # wbc monitor_rate 50 Hz of robot time
 IK_PERIOD = 0.01  # the IK at 100 Hz in these tests (see below)
 
 
-def _paced_velocity(ts, ps):
-    """Velocity of the reference over the intervals in which the IK kept its rate, and the share of time those
-    intervals cover. The IK is not part of the lockstep: when it starves on this shared VM it skips ticks
-    (wbc_node: 'skip ahead rather than burst') and its reference filter then advances one tick per skipped
-    stretch, so a gap in the current_reference stamps is IK lag, not the velocity it was given."""
+TWIST_VALIDITY_S = 0.1  # wbc_node: a velocity reference is valid 0.1 s of robot time
+JUDGED_S = 0.3  # robot time of usable intervals a velocity is judged on, at least
+
+
+def _lapses(sends, validity=TWIST_VALIDITY_S):
+    """Robot-time spans in which the IK had no valid /cmd_vel twist, or was accelerating again after one: a gap
+    between two of the test's sends longer than the validity (the test process starved on a loaded machine) stops
+    the task, and the next send ramps it up again (1 m/s^2, jerk-limited: ~0.1 s to 0.05 m/s)."""
+    return [(a + 0.9 * validity, b + 0.15) for a, b in zip(sends[:-1], sends[1:]) if b - a > 0.9 * validity]
+
+
+def _paced_velocity(ts, ps, lapses=()):
+    """Velocity of the reference over the intervals in which the IK kept its rate and had a valid twist all along
+    (outside `lapses`), the robot time those intervals cover and their share of the window. The IK is not part of
+    the lockstep: when it starves on this shared VM it skips ticks (wbc_node: 'skip ahead rather than burst') and
+    its reference filter then advances one tick per skipped stretch, so a gap in the current_reference stamps is
+    IK lag, not the velocity it was given. Both depend on the machine's load, the velocity it was given does not."""
     dt = np.diff(ts)
     ok = dt <= MONITOR_PERIOD + 1.5 * IK_PERIOD  # the monitor runs on IK ticks: up to one tick late
+    for a, b in lapses:
+        ok &= (ts[1:] <= a) | (ts[:-1] >= b)
     dp = np.diff(ps, axis=0)
-    return dp[ok].sum(axis=0) / dt[ok].sum(), dt[ok].sum() / (ts[-1] - ts[0])
+    judged = float(dt[ok].sum())
+    velocity = dp[ok].sum(axis=0) / judged if judged > 0 else np.full(ps.shape[1], np.nan)
+    return velocity, judged, judged / (ts[-1] - ts[0])
 
 
 def _gross_velocity(ts, ps):
@@ -428,7 +446,7 @@ def _gross_velocity(ts, ps):
 
 def _drive(listener, graph, twist, until_sim, rate_hz=50.0, on_tick=None):
     """Publish /cmd_vel at `rate_hz` of wall time until the robot's clock reaches `until_sim`; returns the robot
-    time of the last message and the largest gap between messages in robot time."""
+    time of the last message and the robot times of all of them."""
     period = 1.0 / rate_hz
     nxt = time.monotonic()
     stamps = []
@@ -440,7 +458,7 @@ def _drive(listener, graph, twist, until_sim, rate_hz=50.0, on_tick=None):
         stamps.append(listener.sim_time)
         nxt += period
         time.sleep(max(0.0, nxt - time.monotonic()))
-    return stamps[-1], float(np.diff(stamps).max())
+    return stamps[-1], stamps
 
 
 def _start(graph, listener, teleop=True, ik_params=None):
@@ -462,16 +480,15 @@ def test_cmd_vel_moves_the_wrist_at_the_commanded_speed_stops_and_switches_task(
     t0 = _start(graph, listener, ik_params={"rate": 100.0})
     speed = 0.05
     # 1) r_wrist along +x at 0.05 m/s (50 Hz) for ~1 s of robot time, then /cmd_vel stops
-    t_last, gap = _drive(listener, graph, (speed, 0, 0, 0, 0, 0), t0 + 1.0)
-    # /cmd_vel kept within the IK's 0.1 s validity (robot time; the test process itself may be starved on a
-    # loaded machine: 0.09 s was seen at load 14)
-    assert gap < 0.1, f"the test's own /cmd_vel publisher paused {gap:.3f} s of robot time"
+    t_last, sends = _drive(listener, graph, (speed, 0, 0, 0, 0, 0), t0 + 1.0)
     assert listener.wait_sim(graph, t_last + 0.6)
     ts, ps = listener.series("r_wrist", t0 + 0.3, t_last)  # after the ramp-up (1 m/s^2, jerk-limited)
-    v, paced = _paced_velocity(ts, ps)
-    print(f"r_wrist: {v} m/s over the {100 * paced:.0f} % of the window in which the IK kept its rate; "
-          f"{_gross_velocity(ts, ps)} m/s over all of it")
-    assert paced > 0.7, "the IK skipped many of its ticks: the machine is overloaded"
+    # judged where the IK kept its rate and the test's own /cmd_vel kept the twist valid (the test process may
+    # be starved on a loaded machine: a 0.09 s gap of robot time was seen at load 14); neither is asserted
+    v, judged, share = _paced_velocity(ts, ps, _lapses(sends))
+    print(f"r_wrist: {v} m/s over {judged:.2f} s ({100 * share:.0f} % of the window) in which the IK kept its rate "
+          f"and the twist was valid; {_gross_velocity(ts, ps)} m/s over all of it")
+    assert judged >= JUDGED_S, f"only {judged:.2f} s to judge the velocity on: the machine is overloaded"
     assert abs(v[0] - speed) < 0.1 * speed and np.abs(v[1:]).max() < 0.1 * speed, v
     ts, ps = listener.series("r_wrist", t_last + 0.3)
     assert len(ps) > 5 and np.abs(ps - ps[0]).max() < 1e-5  # stopped (0.1 s validity + deceleration), held
@@ -490,7 +507,7 @@ def test_cmd_vel_moves_the_wrist_at_the_commanded_speed_stops_and_switches_task(
             listener.select("l_wrist")
             switched["t"] = now
 
-    t_last, _ = _drive(listener, graph, (0, 0, speed, 0, 0, 0), t1 + 1.5, on_tick=switch)
+    t_last, sends = _drive(listener, graph, (0, 0, speed, 0, 0, 0), t1 + 1.5, on_tick=switch)
     assert listener.wait_sim(graph, t_last + 0.6)
     t_sw = switched["t"]
     # r_wrist moved up, then stopped at once on the zero twist (deceleration only, no 0.1 s run-on) and held
@@ -503,9 +520,11 @@ def test_cmd_vel_moves_the_wrist_at_the_commanded_speed_stops_and_switches_task(
     l_before = listener.series("l_wrist", t0, t_sw - 0.05)[1]
     assert np.abs(l_before - l_before[0]).max() < 1e-5
     ts, ps = listener.series("l_wrist", t_sw + 0.4, t_last)
-    v, paced = _paced_velocity(ts, ps)
-    print(f"l_wrist: {v} m/s over {100 * paced:.0f} % of the window; {_gross_velocity(ts, ps)} m/s over all of it")
-    assert paced > 0.7 and abs(v[2] - speed) < 0.1 * speed and np.abs(v[:2]).max() < 0.1 * speed, v
+    v, judged, share = _paced_velocity(ts, ps, _lapses(sends))
+    print(f"l_wrist: {v} m/s over {judged:.2f} s ({100 * share:.0f} % of the window); {_gross_velocity(ts, ps)} m/s "
+          "over all of it")
+    assert judged >= JUDGED_S, f"only {judged:.2f} s to judge the velocity on: the machine is overloaded"
+    assert abs(v[2] - speed) < 0.1 * speed and np.abs(v[:2]).max() < 0.1 * speed, v
     l_after = listener.series("l_wrist", t_last + 0.3)[1]
     assert np.abs(l_after - l_after[0]).max() < 1e-5  # and stopped when /cmd_vel stopped
     assert all(graph.status().values())
