@@ -60,14 +60,20 @@ def test_a_target_out_of_reach_comes_to_rest(model, build):
     assert dampings.max() > 0.0
 
 
+# The largest q_d step per tick allowed over the last 10 s: the paper's stack, README's "at most 0.06 mrad per
+# tick" (measured 0.029); L4, whose postural level still converges meanwhile, 0.15 mrad (measured 0.147). The
+# run is deterministic (no random input).
+AT_REST_MAX_STEP = {"paper_cascade": 0.06e-3, "L4_one_call": 0.15e-3}
+
+
 @pytest.mark.parametrize("build", [_paper_ik, _l4_ik], ids=["paper_cascade", "L4_one_call"])
 def test_a_target_out_of_reach_stays_at_rest_without_bursts(model, build):
     # 20 s at the node's rate. Once the damping decays to the edge of stability, a period-2 mode grows again;
     # raising the damping only when qdot itself turned back let it reach 0.4-0.6 mrad per tick every 1.3 s
-    # (measured on both stacks); the growth test stops it early (measured: <= 0.06 mrad on the paper's stack,
-    # <= 0.15 on L4 while its postural level still converges)
+    # (measured on both stacks); the growth test stops it early
     steps, dampings = _run(build(model), OUT_OF_REACH, ticks=5000, last=2500)
-    assert steps.max() < 2.5e-4, steps.max()
+    bound = AT_REST_MAX_STEP["paper_cascade" if build is _paper_ik else "L4_one_call"]
+    assert steps.max() < bound, (steps.max(), bound)
     assert dampings[-2500:].min() > 0.0  # still damped all along: the target is still out of reach
 
 
