@@ -106,19 +106,38 @@ class Monitor(BackgroundNode):
         self.examples: list[Violation] = []
         self.stamps: dict[str, list[int]] = {}  # topic -> stamps (ns) of the nodes' messages, in arrival order
         qos = QoSProfile(depth=100)
-        self.node.create_subscription(JointState, "/joint_states", self._on_joint_states, qos)
+        # raw, decoded by coman_ros.cdr: six topics at 1 kHz typed would cost the monitor more than a core, and the
+        # fuzzer's malformed bytes on them (publish_malformed_bytes) are skipped as the nodes skip them
+        self.malformed_seen = 0
+        self.node.create_subscription(JointState, "/joint_states", self._decoding(self._on_joint_states), qos,
+                                      raw=True)
         # raw: the flood's own messages on this topic (10 kHz) are told from the IK's by their frame_id before
         # anything is deserialised, or the monitor could not keep up and would drop the IK's among them
         self.node.create_subscription(JointState, "/cartesian/solution", self._on_solution_raw, qos, raw=True)
         for limb in LIMBS:
             self.node.create_subscription(JointState, f"/impedance/{limb}/command",
-                                          lambda m, limb=limb: self._on_command(limb, m), qos)
+                                          self._decoding(lambda m, limb=limb: self._on_command(limb, m)), qos,
+                                          raw=True)
         index = {limb: desc.limb_index(limb) for limb in LIMBS}
         self._limits = {"all": (desc.lower, desc.upper, desc.velocity_limit, desc.effort_limit)}
         for limb, idx in index.items():
             self._limits[limb] = (desc.lower[idx], desc.upper[idx], desc.velocity_limit[idx], desc.effort_limit[idx])
         self._names = {"all": list(desc.joint_names), **{limb: list(desc.limbs[limb]) for limb in LIMBS}}
         self.start_spinning()
+
+    def _decoding(self, callback):
+        from coman_ros.cdr import CdrError, JointStateDecoder
+
+        decoder = JointStateDecoder()
+
+        def on_bytes(data):
+            try:
+                msg = decoder.decode(data)
+            except CdrError:
+                self.malformed_seen += 1
+                return
+            callback(msg)
+        return on_bytes
 
     def _violation(self, topic: str, what: str, msg, kind: str) -> None:
         with self._lock:
@@ -165,8 +184,12 @@ class Monitor(BackgroundNode):
 
     def _on_solution_raw(self, raw: bytes):
         if not _is_fuzz_mark(raw):
-            self._check("/cartesian/solution", self._deserialize(raw, self._joint_state_type), "all",
-                        ("position", "velocity"))
+            try:
+                msg = self._deserialize(raw, self._joint_state_type)
+            except Exception:  # the fuzzer's malformed bytes (publish_malformed_bytes): not the IK's
+                self.malformed_seen += 1
+                return
+            self._check("/cartesian/solution", msg, "all", ("position", "velocity"))
 
     def _on_command(self, limb: str, msg):
         if msg.header.frame_id != FUZZ_MARK:
@@ -552,6 +575,39 @@ class Fuzzer(BackgroundNode):
             time.sleep(0.05)
         return missing
 
+    def publish_malformed_bytes(self, per_topic: int, seed: int = 0, pace_s: float = 0.002) -> dict[str, int]:
+        """Serialized bytes that are no message of the topic's type, on every control-rate input the nodes decode
+        themselves (coman_ros.cdr): valid messages cut short, a count patched past the end, random bytes, another
+        encapsulation. Returns the number sent per topic."""
+        import random
+
+        from rclpy.serialization import serialize_message
+
+        rng = random.Random(seed)
+        sent = {}
+        for topic in WIRE_TOPICS:
+            publisher = self.publishers.get(topic)
+            if publisher is None:
+                continue
+            valid = serialize_message(publisher.msg_type())
+            for k in range(per_topic):
+                kind = k % 4
+                if kind == 0:  # cut short (at least past the encapsulation, so the reader gets to the fields)
+                    data = valid[:rng.randrange(0, max(1, len(valid) - 1))]
+                elif kind == 1:  # a length or count pointing far past the end
+                    data = bytearray(valid) + bytes(8)
+                    offset = 4 * rng.randrange(1, len(data) // 4)
+                    data[offset:offset + 4] = (0x7FFFFFF0).to_bytes(4, "little")
+                    data = bytes(data)
+                elif kind == 2:
+                    data = bytes(rng.getrandbits(8) for _ in range(rng.randrange(0, 200)))
+                else:  # another encapsulation than CDR little-endian
+                    data = b"\x01\x00" + valid[2:]
+                publisher.publish(data)
+                sent[topic] = sent.get(topic, 0) + 1
+                time.sleep(pace_s)
+        return sent
+
     def publish_topics(self, examples: int, clock, seed: int | None = None, pace_s: float = 0.002) -> None:
         """`examples` hypothesis-drawn messages over all input topics; `clock()` = the robot's time now [s]."""
         from hypothesis import HealthCheck, Phase, given, settings
@@ -726,6 +782,12 @@ def rejections_logged(graph) -> dict[str, tuple[int, int]]:
     return out
 
 
+# The inputs the nodes decode from serialized bytes (coman_ros.cdr), and the process that logs each rejection.
+WIRE_TOPICS = {"/joint_states": ("impedance_waist", "wbc"), "/cartesian/solution": ("impedance_waist",),
+               "/imu/data": ("impedance_left_leg",), "/ft/l_ankle": ("impedance_left_leg",),
+               **{f"/impedance/{limb}/command": ("sim_bridge",) for limb in LIMBS}}
+
+
 def log_lines(graph, process: str, text: str) -> int:
     node = graph.nodes[process]
     return sum(text in line for line in node.log_path.read_text(errors="replace").splitlines()) \
@@ -770,6 +832,11 @@ class FuzzRun:
     def run_topics(self, examples: int, seed: int | None = None) -> None:
         self.fuzzer.publish_topics(examples, lambda: max(self.monitor.latest_joint_stamp, 0.0), seed)
 
+    def run_malformed_bytes(self, per_topic: int) -> dict[str, int]:
+        sent = self.fuzzer.publish_malformed_bytes(per_topic)
+        self.report["malformed_bytes_sent"] = sent
+        return sent
+
     def run_parameters(self, examples: int, seed: int | None = None) -> None:
         before = self.fuzzer.catalogue()
         self.fuzzer.set_parameters(examples, before, seed)
@@ -798,6 +865,8 @@ def format_table(report: dict) -> str:
         fl = report["flood"]
         for topic, n in fl["sent"].items():
             rows.append(f"  {topic + ' (flood)':42s} {n:8d}   {fl['rate_hz'][topic]:7.0f} Hz achieved")
+    for topic, n in report.get("malformed_bytes_sent", {}).items():
+        rows.append(f"  {topic + ' (bytes)':42s} {n:8d}")
     rows += ["parameter sets per node (each invalid)"]
     rows += [f"  {node:42s} {n:8d}" for node, n in report["parameter_sets"].items()]
     rows += ["rejections logged per process (warning lines + rejections they report as suppressed)"]
@@ -879,6 +948,8 @@ def main(args) -> int:
                 run.run_flood(args.flood_seconds, args.flood_rate)
             print(f"topics: {args.examples} examples ...", flush=True)
             run.run_topics(args.examples, args.seed)
+            print("serialized bytes that are no message: 40 per control-rate input ...", flush=True)
+            run.run_malformed_bytes(40)
             print(f"parameters: {args.param_examples} examples ...", flush=True)
             run.run_parameters(args.param_examples, args.seed)
             run.wait_robot_time(1.0)
