@@ -16,6 +16,7 @@ from coman_bringup.scenario import graph_without, limb_series, wait_sim_time
 from coman_description import LIMBS, load_description
 
 DESC = load_description()
+POSTURE_BETA_MOVES_RAD = 0.1  # q_d moves at least this much in 1.5 s after posture_beta 1 -> 0.5 (0.19 measured)
 
 
 class Probe(BackgroundNode):
@@ -124,15 +125,21 @@ def test_killing_the_ik_leaves_the_robot_standing_and_a_restart_does_not_jump(gr
     assert probe.wait_for(lambda: len(probe.solutions) > n_before, 60.0), "the restarted IK published nothing"
     first = probe.solutions[n_before][1]
     jump = max(np.abs(first[DESC.limb_index(limb)] - held[limb]).max() for limb in LIMBS)
-    assert jump < 1e-3
+    print(f"restart: first solution {jump:.2e} rad from the held setpoints")
+    assert jump < 5e-4, jump  # README: within 5e-4 rad of the held setpoints
     summary = stand_summary(recorder, wall_time_s=1.0)
     assert summary["fell"] is False and summary["pelvis_height_drop_mm"] < 10.0
 
 
 
-def test_parameters_change_online_within_their_ranges(graph, recorder, probe):
+def test_parameters_change_online_within_their_ranges_and_posture_beta_lowers_the_gravity_torques(graph, recorder,
+                                                                                                   probe):
+    """Refused values change nothing (q_d stays); posture_beta 1 -> 0.5, set online, changes the posture and
+    lowers the gravity torques of the measured joints (the paper's experiment, as in coman demo: -11 %)."""
     from rclpy.parameter import Parameter
     from rclpy.parameter_client import AsyncParameterClient
+
+    from coman_bringup.report import ground_truth_series
 
     start_robot(graph, "lockstep", ik=True)
     assert probe.wait_for(lambda: probe.current is not None, 120.0)
@@ -144,16 +151,33 @@ def test_parameters_change_online_within_their_ranges(graph, recorder, probe):
         assert probe.wait_for(future.done, 10.0)
         return future.result().results[0]
 
-    assert set_one("posture_beta", 0.5).successful
+    def solutions_since(t):
+        return np.array([q for stamp, q in list(probe.solutions) if stamp >= t])
+
+    t0 = recorder.latest_joint_stamp
     assert not set_one("posture_beta", 1.5).successful  # out of [0, 1]
     assert not set_one("swing_foot", "left_hand").successful
     assert not set_one("rate", 5000.0).successful
+    assert wait_sim_time(recorder, graph, t0 + 0.5, timeout_s=120.0)
+    held = solutions_since(t0)
+    assert len(held) > 10 and np.abs(held - held[0]).max() < 1e-4  # refused: q_d did not move
+    t_set = recorder.latest_joint_stamp
+    assert set_one("posture_beta", 0.5).successful
     assert set_one("r_wrist.lambda", 0.5).successful
     future = client.get_parameters(["posture_beta", "r_wrist.lambda"])
     assert probe.wait_for(future.done, 10.0)
     assert [v.double_value for v in future.result().values] == [0.5, 0.5]
-    t0 = recorder.latest_joint_stamp
-    assert wait_sim_time(recorder, graph, t0 + 1.0, timeout_s=120.0)
+    assert wait_sim_time(recorder, graph, t_set + 1.5, timeout_s=120.0)
     assert all(graph.status().values())
+    # the effect: the IK's posture moves, and the simulated robot's gravity torques go down
+    after = solutions_since(t_set)
+    moved = np.abs(after[-1] - held[-1]).max()
+    print(f"posture_beta 1 -> 0.5: q_d moved {moved:.4f} rad")
+    assert moved > POSTURE_BETA_MOVES_RAD, moved
+    js, odom = recorder.array("joint_states"), recorder.array("odom")
+    picks = odom[[np.searchsorted(odom[:, 0], t_set) - 1, len(odom) - 1]]
+    tau_g = ground_truth_series(js, picks, period_s=0.0)["tau_g_norm"]
+    print(f"posture_beta 1 -> 0.5: ||g(q)|| {tau_g[0]:.3f} -> {tau_g[1]:.3f} N m")
+    assert tau_g[1] < 0.9 * tau_g[0], tau_g
     summary = stand_summary(recorder, wall_time_s=1.0)
     assert summary["fell"] is False
