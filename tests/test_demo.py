@@ -41,7 +41,8 @@ class DemoRun:
     def start(self, domain: int):
         argv = [sys.executable, "-m", "coman_bringup.demo", "--phases", "beta,balance,restart", "--stand", "1.0",
                 "--beta", "0.5", "--beta-settle", "1.5", "--lift-hold", "0.4", "--settle", "0.3", "--out", str(self.out),
-                "--domain", str(domain), "--bag", str(self.bag)]
+                "--domain", str(domain), "--bag", str(self.bag),
+                "--mode", "lockstep"]  # as the docstring says: one state per step (the bag's counts), load-independent
         with open(self.log, "wb") as log:
             t0 = time.monotonic()
             proc = subprocess.Popen(argv, stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
@@ -95,7 +96,8 @@ def test_demo_summary_robot_standing_and_restart_without_jump(demo):
     assert s["sim_time_s"] > 8.0 and 0.0 < s["real_time_factor"] < 5.0
     assert s["pelvis_height_drop_mm"] < 20.0  # single support sinks the compliant stance leg a few mm
     assert s["max_foot_slip_mm"] < 5.0
-    assert s["restart_jump_rad"] < 1e-3, s["restart_jump_rad"]
+    # README: the restarted IK's first solution within 5e-4 rad of the held setpoints (measured 2e-6 - 1e-5)
+    assert s["restart_jump_rad"] < 5e-4, s["restart_jump_rad"]
     assert 1.9 < s["ik_down_s"] < 5.0  # killed for 2 s, then the new process's start-up
     assert s["ik_tick_p50_us"] > 0 and s["ik_tick_p99_us"] >= s["ik_tick_p50_us"] and s["ik_failed_cycles"] == 0
     for task in ("l_wrist", "r_wrist", "com"):
@@ -114,16 +116,20 @@ def test_beta_switch_lowers_gravity_torques_while_wrists_and_com_hold(demo):
     before, after = s["tau_gravity_norm_before_Nm"], s["tau_gravity_norm_after_Nm"]
     assert after <= 0.90 * before, (before, after)  # measured 6.61 -> 5.86 N m (-11 %)
     m = _marks(series)
+    # README: the IK holds the wrists and the CoM within 0.025 mm through the switch (measured 0.004-0.008 mm in
+    # this shortened run, 0.007-0.021 mm in full demos)
     for task in ("l_wrist", "r_wrist", "com"):
         err = _errors_mm(series, task, m["beta"], m["beta_settled"])
-        assert len(err) > 20 and err.max() < 2.0, (task, err.max())
-    # in the simulation (ground truth) too: the posture changes, the wrists and the CoM stay (measured < 0.1 mm)
+        assert len(err) > 20 and err.max() < 0.025, (task, err.max())
+    # in the simulation (ground truth) too: the posture changes, the wrists and the CoM stay, within 0.5 mm here
+    # (measured 0.27-0.35 mm in four runs of this shortened scenario: after a 1 s stand the compliant robot still
+    # settles; 0.02-0.09 mm in full demos, docs/demo.md)
     js, odom = series["joint_states"], series["odom"]
     picks = odom[[np.searchsorted(odom[:, 0], m["beta"] - 0.05), np.searchsorted(odom[:, 0], m["beta_settled"]) - 1]]
     frames = frame_positions(js, picks, frames=("l_wrist", "r_wrist"))
     truth = ground_truth_series(js, picks, period_s=0.0)
     for name, p in list(frames.items()) + [("com", truth["com"])]:
-        assert np.linalg.norm(p[1] - p[0]) < 2e-3, (name, p[1] - p[0])
+        assert np.linalg.norm(p[1] - p[0]) < 0.5e-3, (name, p[1] - p[0])
     assert truth["tau_g_norm"][1] < 0.9 * truth["tau_g_norm"][0]
 
 
@@ -175,8 +181,14 @@ def test_demo_bag_reads_back_with_every_topic_and_its_messages(demo):
         assert 0.97 * steps <= topics[topic]["count"] <= steps + 200, (topic, topics[topic]["count"], steps)
     # /clock: every 10 steps, and at 100 Hz of wall time while the bridge holds t = 0 for the limbs to answer
     assert 0.97 * sim * 100 <= topics["/clock"]["count"] <= sim * 100 + 1000
-    ik_alive = sim - s["ik_down_s"]
-    assert 0.85 * 250 * ik_alive <= topics["/cartesian/solution"]["count"] <= 250 * sim
+    # the IK's solutions: as many as the IK processes say they published (their /diagnostics tick counts, summed
+    # over the two processes; each process's last second is not reported yet: at most 250 more each), with the
+    # 1 kHz topics' tolerance for a starved recorder. Not a rate: how many ticks the IK gets through depends on
+    # the machine's load, what it published does not depend on the bag.
+    reported = s["ik_ticks_reported"]
+    assert s["ik_processes"] == 2 and reported > 0
+    assert 0.97 * reported <= topics["/cartesian/solution"]["count"] <= reported + 250 * s["ik_processes"], \
+        (topics["/cartesian/solution"]["count"], reported)
     assert topics["/cartesian/l_sole/reference"]["count"] == 2  # up and down
     assert topics["/cmd_vel"]["count"] > 10
     # messages decode; the last joint state names the 29 joints at the end of the run
