@@ -96,7 +96,7 @@ def test_demo_summary_robot_standing_and_restart_without_jump(demo):
     assert s["sim_time_s"] > 8.0 and 0.0 < s["real_time_factor"] < 5.0
     assert s["pelvis_height_drop_mm"] < 20.0  # single support sinks the compliant stance leg a few mm
     assert s["max_foot_slip_mm"] < 5.0
-    # README: the restarted IK's first solution within 5e-4 rad of the held setpoints (measured 2e-6 - 1e-5)
+    # README: the restarted IK's first solution within 5e-4 rad of the held setpoints (measured 2.2e-6 - 1.6e-5)
     assert s["restart_jump_rad"] < 5e-4, s["restart_jump_rad"]
     assert 1.9 < s["ik_down_s"] < 5.0  # killed for 2 s, then the new process's start-up
     assert s["ik_tick_p50_us"] > 0 and s["ik_tick_p99_us"] >= s["ik_tick_p50_us"] and s["ik_failed_cycles"] == 0
