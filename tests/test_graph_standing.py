@@ -7,8 +7,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from coman_bringup.cli import start_robot
 from coman_bringup.fault_test import damping_delay, last_applied_command, steps_per_tick
+from coman_bringup.graph_start import start_robot
 from coman_bringup.recorder import Recorder
 from coman_bringup.report import stand_summary
 from coman_bringup.scenario import graph_without, joint_series, limb_series, wait_sim_time

@@ -9,7 +9,7 @@ from rclpy.qos import QoSProfile
 from sensor_msgs.msg import JointState
 
 from coman_bringup.background import BackgroundNode
-from coman_bringup.cli import start_robot
+from coman_bringup.graph_start import start_robot
 from coman_bringup.recorder import Recorder
 from coman_bringup.report import frame_positions, stand_summary
 from coman_bringup.scenario import graph_without, limb_series, wait_sim_time

@@ -462,7 +462,7 @@ def _drive(listener, graph, twist, until_sim, rate_hz=50.0, on_tick=None):
 
 
 def _start(graph, listener, teleop=True, ik_params=None):
-    from coman_bringup.cli import start_robot
+    from coman_bringup.graph_start import start_robot
 
     start_robot(graph, "lockstep", ik=True, ik_params=ik_params)
     if teleop:

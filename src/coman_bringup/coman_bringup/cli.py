@@ -16,40 +16,11 @@ from __future__ import annotations
 
 import argparse
 import os
-import signal
 import sys
 import time
-from datetime import datetime
 from pathlib import Path
 
-from coman_description import LIMBS
-
-
-def _run_dir(out: str | None, tag: str) -> Path:
-    base = Path(out) if out else Path.cwd() / "out"
-    path = base / f"{datetime.now():%Y%m%d-%H%M%S}-{tag}"
-    path.mkdir(parents=True, exist_ok=True)
-    return path
-
-
-def start_robot(graph, mode: str, bridge_params: dict | None = None, ik: bool = False, ik_params=None):
-    """The bridge and the five impedance processes (the robot), and the whole-body IK if `ik`."""
-    graph.add_sim_bridge({"mode": mode, **(bridge_params or {})})
-    for limb in LIMBS:
-        graph.add_impedance(limb)
-    if ik:
-        graph.add_wbc(ik_params)
-
-
-def _stop_on_signals():
-    stop = {"flag": False}
-
-    def handler(signum, frame):
-        stop["flag"] = True
-
-    signal.signal(signal.SIGINT, handler)
-    signal.signal(signal.SIGTERM, handler)
-    return stop
+from coman_bringup.graph_start import new_run_dir, start_robot, stop_on_signals
 
 
 class _RobotClockWatch:
@@ -102,8 +73,8 @@ def cmd_up(args) -> int:
     from coman_bringup.processes import Graph
 
     domain = int(args.domain if args.domain is not None else os.environ.get("ROS_DOMAIN_ID", 0))
-    run_dir = _run_dir(args.out, "up")
-    stop = _stop_on_signals()
+    run_dir = new_run_dir(args.out, "up")
+    stop = stop_on_signals()
     with Graph(domain, run_dir) as graph:
         start_robot(graph, args.mode, {"viewer": args.viewer}, ik=not args.no_ik)
         if args.cartesian_stiffness:

@@ -433,15 +433,15 @@ def _start_bag(graph, path: Path):
 
 
 def run_demo(args) -> int:
-    from coman_bringup.cli import _run_dir, _stop_on_signals, start_robot
     from coman_bringup.env import apply_to_this_process
+    from coman_bringup.graph_start import new_run_dir, start_robot, stop_on_signals
     from coman_bringup.processes import Graph
     from coman_bringup.recorder import Recorder
 
     domain = args.domain if args.domain is not None else random.randint(30, 90)
-    run_dir = _run_dir(args.out, "demo")
+    run_dir = new_run_dir(args.out, "demo")
     apply_to_this_process(domain, run_dir / "ros_logs")
-    stop = _stop_on_signals()
+    stop = stop_on_signals()
     use_ik = not args.no_ik
     phases = _phases(args) if use_ik else []
     timing = _timing(args)

@@ -134,7 +134,7 @@ class FaultRun(Demo):
 
 def start_graph(graph, rec, ik: bool = True):
     """The robot (bridge + five impedance nodes, lockstep) and the IK, running."""
-    from coman_bringup.cli import start_robot
+    from coman_bringup.graph_start import start_robot
 
     start_robot(graph, "lockstep", ik=ik, ik_params=IK_PARAMS)
     if not rec.wait_for(lambda: rec.latest_joint_stamp > 0.0 or not all(graph.status().values()), 120.0) \
@@ -829,16 +829,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
 
 
 def run_fault_test(args) -> int:
-    from coman_bringup.cli import _run_dir, _stop_on_signals
     from coman_bringup.env import graph_env
+    from coman_bringup.graph_start import new_run_dir, stop_on_signals
 
     faults = [f.strip() for f in args.faults.split(",") if f.strip()]
     unknown = [f for f in faults if f not in FAULTS]
     if unknown:
         raise SystemExit(f"coman fault-test: unknown fault(s) {', '.join(unknown)} (of {', '.join(FAULTS)})")
     domain = args.domain if args.domain is not None else random.randint(30, 90)
-    run_dir = _run_dir(args.out, "faults")
-    stop = _stop_on_signals()
+    run_dir = new_run_dir(args.out, "faults")
+    stop = stop_on_signals()
     cfg = IkCycle(dead_s=float(args.dead))
     print(f"coman fault-test: {', '.join(faults)}; domains {domain}..{domain + 4}; output {run_dir}",
           flush=True)

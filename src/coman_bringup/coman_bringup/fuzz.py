@@ -895,7 +895,7 @@ def format_table(report: dict) -> str:
 
 def start_graph(graph) -> None:
     """The whole graph in lockstep, as `coman demo` runs it."""
-    from coman_bringup.cli import start_robot
+    from coman_bringup.graph_start import start_robot
 
     start_robot(graph, "lockstep", ik=True)
     graph.add("teleop", "teleop_node", (), {"task": "r_wrist"})
@@ -922,12 +922,12 @@ def main(args) -> int:
     """`coman fuzz`: start the graph, flood, fuzz topics and parameters, print the table, write report.json."""
     import random
 
-    from coman_bringup.cli import _run_dir
     from coman_bringup.env import apply_to_this_process
+    from coman_bringup.graph_start import new_run_dir
     from coman_bringup.processes import Graph
 
     domain = args.domain if args.domain is not None else random.randint(30, 90)
-    run_dir = _run_dir(args.out, "fuzz")
+    run_dir = new_run_dir(args.out, "fuzz")
     apply_to_this_process(domain, run_dir / "ros_logs")
     print(f"coman fuzz: domain {domain}; output {run_dir}", flush=True)
     wall = time.monotonic()

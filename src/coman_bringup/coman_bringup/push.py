@@ -245,7 +245,7 @@ def _applied(status) -> bool | None:
 
 
 def start_push_graph(graph) -> None:
-    from coman_bringup.cli import start_robot
+    from coman_bringup.graph_start import start_robot
 
     start_robot(graph, "lockstep")
     graph.add_cartesian_stiffness()
@@ -311,8 +311,8 @@ def add_arguments(parser) -> None:
 def run_push(args) -> int:
     import random
 
-    from coman_bringup.cli import _run_dir
     from coman_bringup.env import apply_to_this_process
+    from coman_bringup.graph_start import new_run_dir
     from coman_bringup.processes import Graph
     from coman_bringup.recorder import Recorder
 
@@ -322,7 +322,7 @@ def run_push(args) -> int:
         print(f"coman push: cases from {', '.join(CASES)}, axes from {', '.join(AXES)}")
         return 2
     domain = args.domain if args.domain is not None else random.randint(30, 90)
-    run_dir = _run_dir(args.out, "push")
+    run_dir = new_run_dir(args.out, "push")
     apply_to_this_process(domain, run_dir / "ros_logs")
     print(f"coman push: lockstep, no IK; cases {', '.join(cases)}; axes {', '.join(axes)}; {args.force:g} N; "
           f"domain {domain}; output {run_dir}", flush=True)
