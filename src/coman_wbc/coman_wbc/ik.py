@@ -151,9 +151,6 @@ class WholeBodyIK:
         """Task-space error e = x - x_ref of every active task at the last solved configuration."""
         return {name: t.error.copy() for name, t in self.stack.tasks.items() if t.active}
 
-    def error_norms(self) -> dict[str, float]:
-        return {name: float(np.linalg.norm(t.error)) for name, t in self.stack.tasks.items() if t.active}
-
     def pose(self, name: str):
         """Present pose of a Cartesian task's frame at the last updated configuration."""
         return self.stack.task(name).pose(self.model.state)

@@ -157,11 +157,6 @@ class RobotModel:
     def base_pose(self, q: np.ndarray) -> pin.SE3:
         return pin.XYZQUATToSE3(np.asarray(q)[:BASE_NQ])
 
-    def clip_joints(self, q: np.ndarray) -> np.ndarray:
-        """Clip the joint positions of q (in place) to the URDF limits."""
-        np.clip(q[BASE_NQ:], self.lower, self.upper, out=q[BASE_NQ:])
-        return q
-
     # ------------------------------------------------------------------ frames and requirements
     def frame_id(self, name: str) -> int:
         if not self.model.existFrame(name):

@@ -126,9 +126,6 @@ class Stack:
                     return i, entry
         raise KeyError(f"no task {name!r}; tasks are {', '.join(self.tasks)}")
 
-    def level_of(self, name: str) -> int:
-        return self._entry(name)[0]
-
     def weight(self, name: str) -> float:
         return self._entry(name)[1][1]
 
