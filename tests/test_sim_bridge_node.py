@@ -154,6 +154,29 @@ def test_parameters_are_checked_while_held(graph, player, ros_node):
     assert all(t == 0 for t, *_ in player.states)  # still held: nobody answered
 
 
+def test_robot_description_reaches_a_late_joining_subscriber(graph, player, ros_node):
+    from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
+    from std_msgs.msg import String
+
+    from coman_description import urdf_path
+
+    player.answering = set()
+    graph.add_sim_bridge(params={"mode": "lockstep"})
+    player.spin_until(lambda: len(player.states) >= 3)  # /joint_states flows: the bridge published it already
+    latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    received = []
+    ros_node.create_subscription(String, "/robot_description", received.append, latched)
+    player.spin_until(lambda: received)
+    assert received[0].data == urdf_path().read_text()  # the file MuJoCo and pinocchio load, as it is
+    (info,) = ros_node.get_publishers_info_by_topic("/robot_description")
+    assert info.node_name == "sim_bridge"
+    assert info.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
+    assert info.qos_profile.reliability == ReliabilityPolicy.RELIABLE
+    n = len(player.states)
+    player.spin_until(lambda: len(player.states) >= n + 5)
+    assert len(received) == 1  # published once, at start-up
+
+
 def test_lockstep_applies_the_answer_to_every_state(graph, player):
     graph.add_sim_bridge(params={"mode": "lockstep", "lockstep_timeout_s": 5.0})
     player.spin_until(lambda: player.latest_stamp() >= 150 * STEP_NS)

@@ -173,6 +173,15 @@ class SimBridge(Node):
         self._paced_dead: set[str] = set()  # paced: limbs declared dead (robot time no longer waits for them)
         self._warn = ThrottledLogger(self.get_logger())
         self.outputs = _Outputs(self, desc)
+        # /robot_description as robot_state_publisher offers it (reliable, transient local, depth 1): the URDF text
+        # of the file MuJoCo and pinocchio load, published once; late joiners (RViz, Foxglove, a bag) get it too.
+        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+        from std_msgs.msg import String
+
+        self._description_pub = self.create_publisher(
+            String, "/robot_description", QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                                                     durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        self._description_pub.publish(String(data=desc.urdf.read_text()))
         # The commands drive the loop: raw takes on a wait set of their own (coman_ros.loop), decoded here.
         self._sampler = InputSampler(self)
         self._command_inputs = [self._sampler.subscribe(JointState, f"/impedance/{limb}/command", 1, raw=True)
