@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 
 from coman_bringup.teleop import Relay
 from coman_description import load_description
-from coman_impedance.controller import SENSOR_STAMP_TOLERANCE_S, LimbImpedance
+from coman_impedance.controller import LimbImpedance
 from coman_impedance.setpoint import STAMP_TOLERANCE_S, SetpointHold
 from coman_ros.throttle import ThrottledLogger
 
@@ -107,7 +107,7 @@ def test_sensor_samples_far_from_the_robots_time_or_malformed_change_nothing(rig
     stamp = now + offset
     imu_reason = controller.set_base_orientation(quat, stamp)
     force_reason = controller.set_foot_force(1, force, stamp)
-    if abs(offset) > SENSOR_STAMP_TOLERANCE_S:
+    if abs(offset) > STAMP_TOLERANCE_S:
         assert imu_reason and "stamped" in imu_reason and force_reason and "stamped" in force_reason
     if imu_reason:
         np.testing.assert_array_equal(controller.gravity.waist_orientation, orientation)

@@ -10,11 +10,12 @@ import pytest
 import yaml
 
 from coman_description import LIMBS, load_description
-from coman_impedance.controller import SENSOR_STAMP_TOLERANCE_S, LimbImpedance
+from coman_description.quaternion import quat_multiply
+from coman_impedance.controller import LimbImpedance
 from coman_impedance.gains import check_gains, gain_ranges, spectral_radius
-from coman_impedance.gravity import FEET, ContactConsistentGravity, quat_multiply
+from coman_impedance.gravity import FEET, ContactConsistentGravity
 from coman_impedance.law import ImpedanceLaw
-from coman_impedance.setpoint import SetpointHold
+from coman_impedance.setpoint import STAMP_TOLERANCE_S, SetpointHold
 from coman_impedance.stance import FOOT_FT_SENSORS, StanceDetector
 
 DESC = load_description()
@@ -459,14 +460,14 @@ def test_a_stamp_further_ahead_than_the_robots_clock_can_run_moves_no_clock(grav
     controller.step(q, qdot, 5.0)
     names, position, velocity = list(DESC.joint_names), list(DESC.home), [0.01] * DESC.n_joints
     assert controller.offer_solution(names, position, velocity, stamp=5.0) is None
-    for future in (1e4, 5.0 + SENSOR_STAMP_TOLERANCE_S + 1e-3, float("nan"), float("inf")):
+    for future in (1e4, 5.0 + STAMP_TOLERANCE_S + 1e-3, float("nan"), float("inf")):
         controller.step(q, qdot, future)
         assert controller.now == 5.0 and controller.clock_rejection, future
     assert controller.setpoint.state == SetpointHold.FOLLOWING  # the future stamp did not time the solution out
-    controller.step(q, qdot, 5.0 + SENSOR_STAMP_TOLERANCE_S)  # within the slack: taken
+    controller.step(q, qdot, 5.0 + STAMP_TOLERANCE_S)  # within the slack: taken
     assert controller.now == 5.5 and controller.clock_rejection is None
     wall.t += 10.0  # the limb stalled 10 s of wall time: the robot may have run up to 50 s meanwhile
-    controller.step(q, qdot, 5.5 + 10.0 * MAX_CLOCK_RATE + SENSOR_STAMP_TOLERANCE_S + 1e-3)
+    controller.step(q, qdot, 5.5 + 10.0 * MAX_CLOCK_RATE + STAMP_TOLERANCE_S + 1e-3)
     assert controller.now == 5.5 and controller.clock_rejection
     controller.step(q, qdot, 30.0)
     assert controller.now == 30.0 and controller.clock_rejection is None

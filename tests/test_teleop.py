@@ -13,9 +13,10 @@ import numpy as np
 import pytest
 
 from coman_bringup.background import BackgroundNode
-from coman_bringup.target import offset_pose, quat_from_rpy, quat_mul, rotation_angle
+from coman_bringup.target import offset_pose, quat_from_rpy, rotation_angle
 from coman_bringup.teleop import (TASKS, ZERO, KeyHold, KeyState, RawTerminal, Relay, check_frame, check_twist,
                                   handle_key, parse_keys, scale_twist)
+from coman_description.quaternion import quat_multiply
 
 
 # ============================================================================================ without DDS
@@ -139,11 +140,12 @@ def test_offset_pose_translates_in_world_and_rotates_about_world_axes():
     assert p == pytest.approx([0.15, 0.2, 0.29]) and q == pytest.approx(q0)
     _, q = offset_pose([0, 0, 0], q0, [0, 0, 0, 0, 0, 0.1])
     assert rotation_angle(q, q0) == pytest.approx(0.1)
-    assert q == pytest.approx(quat_mul(quat_from_rpy(0, 0, 0.1), q0))
+    assert q == pytest.approx(np.array(quat_multiply(quat_from_rpy(0, 0, 0.1), q0)))
     # roll-pitch-yaw is Rz(yaw) Ry(pitch) Rx(roll)
     rpy = quat_from_rpy(0.1, 0.2, 0.3)
-    composed = quat_mul(quat_from_rpy(0, 0, 0.3), quat_mul(quat_from_rpy(0, 0.2, 0), quat_from_rpy(0.1, 0, 0)))
-    assert rpy == pytest.approx(composed)
+    composed = quat_multiply(quat_from_rpy(0, 0, 0.3),
+                             quat_multiply(quat_from_rpy(0, 0.2, 0), quat_from_rpy(0.1, 0, 0)))
+    assert rpy == pytest.approx(np.array(composed))
 
 
 def test_raw_terminal_is_restored_even_on_an_exception():
@@ -547,5 +549,5 @@ def test_coman_target_moves_the_wrist_reference_by_the_offset(graph, listener):
     assert listener.wait(lambda: len(listener.refs["r_wrist"]) > n + 10, 60.0)  # settled: the filter is done
     _, p1, q1 = listener.refs["r_wrist"][-1]
     assert p1 - p0 == pytest.approx([0.05, 0.0, -0.03], abs=1e-5)
-    assert rotation_angle(q1, quat_mul(quat_from_rpy(0, 0, 0.1), q0)) < 1e-4
+    assert rotation_angle(q1, quat_multiply(quat_from_rpy(0, 0, 0.1), q0)) < 1e-4
     assert listener.refs["l_wrist"][-1][1] == pytest.approx(listener.refs["l_wrist"][0][1], abs=1e-6)

@@ -14,6 +14,7 @@ import time
 import numpy as np
 
 from coman_bringup.teleop import TASKS
+from coman_description.quaternion import quat_multiply
 
 
 # ---------------------------------------------------------------------------------------------- pose math
@@ -26,18 +27,10 @@ def quat_from_rpy(roll: float, pitch: float, yaw: float) -> np.ndarray:
                      cr * cp * sy - sr * sp * cy, cr * cp * cy + sr * sp * sy])
 
 
-def quat_mul(a, b) -> np.ndarray:
-    """Hamilton product a * b of x y z w quaternions."""
-    ax, ay, az, aw = a
-    bx, by, bz, bw = b
-    return np.array([aw * bx + ax * bw + ay * bz - az * by, aw * by - ax * bz + ay * bw + az * bx,
-                     aw * bz + ax * by - ay * bx + az * bw, aw * bw - ax * bx - ay * by - az * bz])
-
-
 def offset_pose(position, quat_xyzw, offset) -> tuple[np.ndarray, np.ndarray]:
     """(position + d, q_delta * q) for offset = [dx, dy, dz, droll, dpitch, dyaw] in world axes."""
     p = np.asarray(position, dtype=float) + np.asarray(offset[:3], dtype=float)
-    q = quat_mul(quat_from_rpy(*offset[3:]), np.asarray(quat_xyzw, dtype=float))
+    q = np.array(quat_multiply(quat_from_rpy(*offset[3:]), np.asarray(quat_xyzw, dtype=float)))
     return p, q / np.linalg.norm(q)
 
 

@@ -14,19 +14,14 @@ from coman_description.robot import load_description
 from coman_impedance.gains import GainRamp
 from coman_impedance.gravity import FEET, ContactConsistentGravity
 from coman_impedance.law import ImpedanceLaw
-from coman_impedance.setpoint import SetpointHold
+from coman_impedance.setpoint import STAMP_TOLERANCE_S, SetpointHold
 from coman_impedance.stance import StanceDetector
 
 LEGS = ("right_leg", "left_leg")
 NO_CONTACT = (False,) * len(FEET)
-# The bridge stamps the IMU and F/T samples of a step like its /joint_states: a sample stamped further than this
-# from the robot's time (the stamp of the latest joint state) is stale or from another clock, and is rejected.
-# Not tighter: in realtime mode on a loaded machine a limb handles its joint states up to ~0.15 s late (measured)
-# while the newest sensor sample is current.
-SENSOR_STAMP_TOLERANCE_S = 0.5
 # The limb's clock (the stamps of the joint states it steps on) never goes back and never runs faster than the
 # robot's clock can, as wbc_node's: a stamp older than the clock, or further ahead of it than
-# SENSOR_STAMP_TOLERANCE_S + MAX_CLOCK_RATE x the wall time since it last took a stamp, is not the robot's time
+# STAMP_TOLERANCE_S (setpoint.py) + MAX_CLOCK_RATE x the wall time since it last took a stamp, is not the robot's time
 # (a stray, replayed or forged message) and moves no clock. Only restart() (the node's declared robot restart)
 # lets the clock start again from an earlier stamp.
 MAX_CLOCK_RATE = 5.0
@@ -98,7 +93,7 @@ class LimbImpedance:
         if stamp < self.now:
             self.clock_rejection = f"stamped {stamp:.3f} s, before the robot's time {self.now:.3f} s"
             return
-        bound = SENSOR_STAMP_TOLERANCE_S + MAX_CLOCK_RATE * (wall - self._clock_wall)
+        bound = STAMP_TOLERANCE_S + MAX_CLOCK_RATE * (wall - self._clock_wall)
         if stamp - self.now > bound:
             self.clock_rejection = (f"stamped {stamp:.3f} s, {stamp - self.now:.3f} s after the robot's time "
                                     f"{self.now:.3f} s (at most {bound:.3f} s): not the robot's clock")
@@ -111,8 +106,8 @@ class LimbImpedance:
         self.gain_ramp.set_targets(stiffness, damping)
 
     def _check_sensor_stamp(self, stamp: float | None) -> str | None:
-        if stamp is not None and abs(stamp - self.now) > SENSOR_STAMP_TOLERANCE_S:
-            return f"stamped {stamp:.3f} s, more than {SENSOR_STAMP_TOLERANCE_S:g} s from the robot's time {self.now:.3f} s"
+        if stamp is not None and abs(stamp - self.now) > STAMP_TOLERANCE_S:
+            return f"stamped {stamp:.3f} s, more than {STAMP_TOLERANCE_S:g} s from the robot's time {self.now:.3f} s"
         return None
 
     def set_base_orientation(self, imu_orientation, stamp: float | None = None) -> str | None:

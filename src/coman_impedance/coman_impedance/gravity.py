@@ -21,6 +21,7 @@ import math
 import numpy as np
 import pinocchio as pin
 
+from coman_description.quaternion import quat_multiply
 from coman_description.robot import IMU_FRAME, build_pinocchio_model, load_description, model_joint_index
 
 FEET = ("left", "right")
@@ -31,16 +32,6 @@ _SOLE_CORNERS = ("upper_left", "upper_right", "lower_left", "lower_right")
 # A moment of rho * F at the contact costs as much as a force F. rho = half the sole's width (0.05 m): the
 # distribution prefers shifting load between the feet over moving the CoP off the centre of a foot.
 DEFAULT_MOMENT_LENGTH = 0.05
-
-
-def quat_multiply(a, b) -> tuple[float, float, float, float]:
-    """Hamilton product a * b of quaternions given as (x, y, z, w)."""
-    ax, ay, az, aw = a
-    bx, by, bz, bw = b
-    return (aw * bx + ax * bw + ay * bz - az * by,
-            aw * by - ax * bz + ay * bw + az * bx,
-            aw * bz + ax * by - ay * bx + az * bw,
-            aw * bw - ax * bx - ay * by - az * bz)
 
 
 class ContactConsistentGravity:

@@ -24,8 +24,11 @@ import numpy as np
 # Slack on the limits: the IK clips q_d to them exactly, another IK may round.
 POSITION_TOLERANCE = 1e-6  # rad
 VELOCITY_TOLERANCE = 1e-6  # rad/s
-# A solution stamped further than this from the robot's time is stale or from another clock. Not tighter: in
-# realtime mode on a loaded machine the IK's solutions and a limb's joint states are up to ~0.15 s apart (measured).
+# The limb's one stamp tolerance: a message stamped further than this from the robot's time (the stamp of the
+# latest joint state) is stale or from another clock, and is rejected: an IK solution here, an IMU or F/T sample
+# in controller.py (the bridge stamps a step's sensor samples like its /joint_states). Not tighter: in realtime
+# mode on a loaded machine the IK's solutions and a limb's joint states are up to ~0.15 s apart, and a limb
+# handles its joint states up to ~0.15 s late while the newest sensor sample is current (measured).
 STAMP_TOLERANCE_S = 0.5
 
 
