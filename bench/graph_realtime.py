@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -139,6 +140,16 @@ class Probe:
         rclpy.try_shutdown(context=self.context)
 
 
+def _watchdog_trips(log: str) -> int:
+    """The bridge's 'damping only' lines and the ones they say were suppressed (its warnings are throttled)."""
+    trips = 0
+    for line in log.splitlines():
+        if "damping only" in line:
+            suppressed = re.search(r"\((\d+) more like this suppressed\)", line)
+            trips += 1 + (int(suppressed.group(1)) if suppressed else 0)
+    return trips
+
+
 def tree_env(graph: Graph, tree: Path) -> None:
     """The graph's processes import the packages of `tree` (a checkout or worktree)."""
     paths = [str(tree / "src" / p) for p in PACKAGES]
@@ -187,7 +198,7 @@ def run_once(label: str, tree: Path, args, domain: int) -> dict:
         result.update(
             mode=args.mode_of[label], rtf=robot / wall, robot_s=robot, wall_s=wall,
             cpu={n: 100 * (cpu1[n] - cpu0[n]) / wall for n in pids},
-            watchdog_trips=window_log.count("damping only"),
+            watchdog_trips=_watchdog_trips(window_log),
             paced_dead=window_log.count("robot time goes on without it"),
             lowest_pelvis_z=probe.lowest_pelvis_z)
         result["fell"] = bool(probe.lowest_pelvis_z < probe.start_pelvis_z - FALL_HEIGHT_DROP_M)

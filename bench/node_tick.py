@@ -77,7 +77,9 @@ def drive(seconds: float, answer_limbs: bool) -> None:
 
     executor = EventsExecutor()
     executor.add_node(node)
-    states = node.create_subscription(JointState, "/joint_states", lambda d: None, 1, raw=True) \
+    # taken by hand, on a node no executor spins (an executor would take the states first)
+    taker = rclpy.create_node("tick_driver_states")
+    states = taker.create_subscription(JointState, "/joint_states", lambda d: None, 1, raw=True) \
         if answer_limbs else None
     t_ns = 0
     end = time.monotonic() + seconds

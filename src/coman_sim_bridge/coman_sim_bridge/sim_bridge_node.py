@@ -201,6 +201,7 @@ class SimBridge(Node):
         self._pace_origin = None  # realtime: wall time of sim time 0, shifted by dropped lag (None: re-anchor)
         self._dropped_steps = 0
         self._held_steps = 0  # paced: wall-clock steps robot time did not take because the limbs held it back
+        self.watchdog_trips = 0  # limbs switched to damping only while stepping
         self._viewer = self._open_viewer() if viewer else None
         self._next_viewer_sync = 0.0
         self._video = self._open_video(video, video_fps) if video else None
@@ -390,9 +391,14 @@ class SimBridge(Node):
     def _update_watchdog(self) -> None:
         """Re-evaluate the limbs at the current sim time; log each transition once."""
         for limb, live in self.watchdog.update(self.sim.time):
-            self.get_logger().warning(f"limb {limb} is live again at t = {self.sim.time:.3f} s" if live else
-                                      f"limb {limb}: no command for {self.watchdog_timeout_s} s of sim "
-                                      f"time at t = {self.sim.time:.3f} s: damping only")
+            # throttled per limb (5 lines per 2 s, the rest counted): a limb flapping at the edge of the timeout on
+            # an overloaded host would otherwise log every transition, and an rclpy log line costs ~1 ms here
+            if live:
+                self._warn.warn(f"watchdog_live_{limb}", f"limb {limb} is live again at t = {self.sim.time:.3f} s")
+            else:
+                self.watchdog_trips += 1
+                self._warn.warn(f"watchdog_dead_{limb}", f"limb {limb}: no command for {self.watchdog_timeout_s} s "
+                                f"of sim time at t = {self.sim.time:.3f} s: damping only")
 
     def _apply_and_step(self) -> None:
         self._update_watchdog()
@@ -514,6 +520,8 @@ class SimBridge(Node):
         rtf = steps * self.sim.dt / (now - self._rtf_wall)
         median, p99 = self.timer.recent_us()
         dropped = f", {self._dropped_steps} steps of lag dropped so far" if self._dropped_steps else ""
+        if self.watchdog_trips:
+            dropped += f", {self.watchdog_trips} watchdog trips so far"
         if self.mode == "paced" and self._held_steps:
             dropped += f", {self._held_steps * self.sim.dt:.2f} s of wall time waited for the limbs so far"
         self.get_logger().info(f"t = {self.sim.time:.2f} s sim, real-time factor {rtf:.2f} ({self.mode}); bridge "
@@ -554,7 +562,8 @@ class SimBridge(Node):
         rtf = self.sim.time / wall if wall > 0 else math.nan
         median, p99 = self.timer.total_us()
         self.get_logger().info(f"sim_bridge exits: t = {self.sim.time:.3f} s sim, {self.sim.steps} steps, "
-                               f"{wall:.2f} s wall, real-time factor {rtf:.2f}; bridge work per step "
+                               f"{wall:.2f} s wall, real-time factor {rtf:.2f}, {self.watchdog_trips} watchdog "
+                               f"trips; bridge work per step "
                                f"{median:.0f} us median, {p99:.0f} us p99")
         if self._video is not None:
             frames, dropped = self._video.close()
