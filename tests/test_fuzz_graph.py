@@ -1,9 +1,9 @@
 """Every input of the live graph fuzzed with hypothesis (issue 5, part 2), one graph for the whole run.
 
 The graph of `coman demo` (bridge in lockstep, five impedance processes, the IK, teleop) gets a flood of
-malformed references and solutions, then hypothesis-drawn malformed messages on every subscribed topic and
-invalid values for every parameter of every node (coman_bringup.fuzz; `coman fuzz` is the long run). A monitor
-checks every solution, limb command and applied torque the nodes publish.
+malformed references, solutions and pushes (coman_bringup.fuzz.FLOOD_TOPICS), then hypothesis-drawn malformed
+messages on every subscribed topic and invalid values for every parameter of every node (coman_bringup.fuzz;
+`coman fuzz` is the long run). A monitor checks every solution, limb command and applied torque the nodes publish.
 """
 from __future__ import annotations
 
@@ -11,7 +11,8 @@ import time
 
 import pytest
 
-from coman_bringup.fuzz import FLOOD_TOPICS, NODES, Fuzzer, FuzzRun, Monitor, format_table, log_lines, start_graph
+from coman_bringup.fuzz import (FLOOD_PUSH_BODY, FLOOD_TOPICS, NODES, Fuzzer, FuzzRun, Monitor, format_table, log_lines,
+                                start_graph)
 from coman_description import LIMBS
 
 TOPIC_EXAMPLES = 300
@@ -66,7 +67,9 @@ def test_malformed_data_on_every_input_crashes_nothing_and_no_bad_value_reaches_
     # each rejection is logged, naming the input, and throttled (at most 5 lines per input per 2 s)
     # (which reasons of one input show depends on the throttle's windows: the reasons themselves are checked in
     # tests/test_fuzz_libraries.py and by the bridge test below)
-    expected = {"sim_bridge": [f"rejected /impedance/{limb}/command" for limb in LIMBS],
+    expected = {"sim_bridge": [*(f"rejected /impedance/{limb}/command" for limb in LIMBS),
+                               "rejected /sim/external_wrench",
+                               f"rejected /sim/external_wrench on '{FLOOD_PUSH_BODY}'"],  # the flood's push
                 "impedance_right_leg": ["/cartesian/solution rejected", "/imu/data rejected",
                                         "/joint_states rejected", "/ft/r_ankle rejected"],
                 "wbc": ["/cartesian/r_wrist/reference", "/cartesian/com/velocity_reference", "from the pelvis",
@@ -77,9 +80,12 @@ def test_malformed_data_on_every_input_crashes_nothing_and_no_bad_value_reaches_
             assert log_lines(graph, process, text) > 0, f"{process} logged no rejection of {text}"
     wall = time.monotonic() - run.started_wall
     bound = 5 * (wall / 2.0 + 1.0)
+    flood_rejections = {"/cartesian/r_wrist/reference": ("wbc", "/cartesian/r_wrist/reference contains NaN"),
+                        "/cartesian/solution": ("impedance_waist", "/cartesian/solution rejected"),
+                        "/sim/external_wrench": ("sim_bridge", "rejected /sim/external_wrench")}
+    assert set(flood_rejections) == set(FLOOD_TOPICS)
     for topic in FLOOD_TOPICS:
-        process, text = ("wbc", f"{topic} contains NaN") if "reference" in topic else \
-            ("impedance_waist", "/cartesian/solution rejected")
+        process, text = flood_rejections[topic]
         assert log_lines(graph, process, text) <= bound, f"{process}: {topic} not throttled"
 
 

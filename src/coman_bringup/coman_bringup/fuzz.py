@@ -2,9 +2,9 @@
 
 The graph (bridge in lockstep, five impedance processes, the IK, the teleop node) runs as in `coman demo`. Then:
 
-  flood     a subprocess publishes malformed /cartesian/r_wrist/reference and /cartesian/solution as fast as it
-            can up to `--flood-rate` each (10 kHz); the IK's ticks and the limbs' commands per second of robot
-            time are compared with those before the flood
+  flood     a subprocess publishes malformed /cartesian/r_wrist/reference, /cartesian/solution and
+            /sim/external_wrench (FLOOD_TOPICS) as fast as it can up to `--flood-rate` each (10 kHz); the IK's
+            ticks and the limbs' commands per second of robot time are compared with those before the flood
   topics    hypothesis draws messages for every subscribed topic of every node, each malformed at least one way
             for its receiver: NaN/inf, wrong array lengths, unknown, repeated, missing or another limb's joints,
             positions beyond the joint limits, unknown frames, non-unit quaternions, targets out of reach, old or
@@ -46,7 +46,13 @@ LIMIT_TOLERANCE = 1e-6  # rad, rad/s, N m: float rounding, not a margin
 TASK_TOPICS = ("l_wrist", "r_wrist", "l_sole", "r_sole", "com")
 TELEOP_TASKS = TASK_TOPICS
 NODES = ("/sim_bridge", *(f"/impedance/{limb}" for limb in LIMBS), "/wbc", "/teleop", "/cartesian_stiffness")
-FLOOD_TOPICS = ("/cartesian/r_wrist/reference", "/cartesian/solution")
+# The flood's inputs: the IK's (a reference), the limbs' (the solution) and the bridge's (a push), each sampled by
+# its node's loop. Its push: FLOOD_PUSH_FORCE_N on FLOOD_PUSH_BODY, far above the largest max_external_force the
+# bridge accepts (5 000 N), so the bridge must reject every one (it would throw the robot); the hypothesis
+# examples push r_wrist or an unknown link, so the bridge's rejections on that body are the flood's.
+FLOOD_TOPICS = ("/cartesian/r_wrist/reference", "/cartesian/solution", "/sim/external_wrench")
+FLOOD_PUSH_BODY = "Waist"
+FLOOD_PUSH_FORCE_N = 1e6
 
 
 def _desc():
@@ -700,7 +706,7 @@ def flood(seconds: float, rate_hz: float, topics=FLOOD_TOPICS) -> dict:
     """Publish one malformed message on each of `topics` per period 1/rate_hz for `seconds` (as fast as Python
     can if that is slower); in the ROS environment of this process. Returns sent per topic and the achieved rate."""
     import rclpy
-    from geometry_msgs.msg import PoseStamped
+    from geometry_msgs.msg import PoseStamped, WrenchStamped
     from rclpy.qos import QoSProfile
     from sensor_msgs.msg import JointState
 
@@ -715,6 +721,11 @@ def flood(seconds: float, rate_hz: float, topics=FLOOD_TOPICS) -> dict:
             msg.pose.position.x = math.nan
             msg.pose.orientation.w = 1.0
             kind = PoseStamped
+        elif topic == "/sim/external_wrench":
+            msg = WrenchStamped()
+            msg.header.frame_id = FLOOD_PUSH_BODY
+            msg.wrench.force.x = FLOOD_PUSH_FORCE_N
+            kind = WrenchStamped
         else:
             msg = JointState()
             msg.header.frame_id = FUZZ_MARK
