@@ -11,14 +11,15 @@ import time
 
 import pytest
 
-from coman_bringup.fuzz import (FLOOD_PUSH_BODY, FLOOD_TOPICS, NODES, Fuzzer, FuzzRun, Monitor, format_table, log_lines,
-                                start_graph)
+from coman_bringup.fuzz import (FLOOD_PUSH_BODY, FLOOD_TOPICS, NODES, WIRE_TOPICS, Fuzzer, FuzzRun, Monitor,
+                                format_table, log_lines, start_graph)
 from coman_description import LIMBS
 
 TOPIC_EXAMPLES = 300
 PARAMETER_EXAMPLES = 120
 FLOOD_SECONDS = 4.0
 FLOOD_RATE_HZ = 10000.0
+MALFORMED_PER_TOPIC = 20
 
 
 @pytest.fixture
@@ -42,6 +43,10 @@ def test_malformed_data_on_every_input_crashes_nothing_and_no_bad_value_reaches_
     print(f"flood: {flood['rate_hz']} messages per second achieved (asked {FLOOD_RATE_HZ:g} per topic)")
     run.run_topics(TOPIC_EXAMPLES)
     assert run.wait_robot_time(0.3), "the robot's time stopped after the topic fuzz"
+    # serialized bytes that are no message, on the inputs the nodes decode themselves (coman_ros.cdr)
+    malformed = run.run_malformed_bytes(MALFORMED_PER_TOPIC)
+    assert set(malformed) == set(WIRE_TOPICS), malformed
+    assert run.wait_robot_time(0.3), "the robot's time stopped after the malformed bytes"
     run.run_parameters(PARAMETER_EXAMPLES)
     assert run.wait_robot_time(1.0), "the robot's time stopped after the parameter fuzz"
     report = run.summarize()
@@ -78,6 +83,10 @@ def test_malformed_data_on_every_input_crashes_nothing_and_no_bad_value_reaches_
     for process, texts in expected.items():
         for text in texts:
             assert log_lines(graph, process, text) > 0, f"{process} logged no rejection of {text}"
+    for topic, processes in WIRE_TOPICS.items():  # each names the topic and says malformed
+        for process in processes:
+            assert log_lines(graph, process, f"{topic}") > 0 and log_lines(graph, process, "malformed") > 0, \
+                f"{process} logged no malformed {topic}"
     wall = time.monotonic() - run.started_wall
     bound = 5 * (wall / 2.0 + 1.0)
     flood_rejections = {"/cartesian/r_wrist/reference": ("wbc", "/cartesian/r_wrist/reference contains NaN"),

@@ -95,12 +95,9 @@ class Monitor(BackgroundNode):
 
     def __init__(self, domain_id: int):
         from rclpy.qos import QoSProfile
-        from rclpy.serialization import deserialize_message
         from sensor_msgs.msg import JointState
 
         super().__init__(domain_id, "fuzz_monitor")
-        self._joint_state_type = JointState
-        self._deserialize = deserialize_message
         desc = _desc()
         self.desc = desc
         self._lock = threading.Lock()
@@ -115,6 +112,9 @@ class Monitor(BackgroundNode):
         # raw, decoded by coman_ros.cdr: six topics at 1 kHz typed would cost the monitor more than a core, and the
         # fuzzer's malformed bytes on them (publish_malformed_bytes) are skipped as the nodes skip them
         self.malformed_seen = 0
+        # bytes the nodes' decoder (coman_ros.cdr) rejects are the fuzzer's (publish_malformed_bytes), not the IK's
+        self._on_solution_bytes = self._decoding(
+            lambda m: self._check("/cartesian/solution", m, "all", ("position", "velocity")))
         self.node.create_subscription(JointState, "/joint_states", self._decoding(self._on_joint_states), qos,
                                       raw=True)
         # raw: the flood's own messages on this topic (10 kHz) are told from the IK's by their frame_id before
@@ -190,12 +190,7 @@ class Monitor(BackgroundNode):
 
     def _on_solution_raw(self, raw: bytes):
         if not _is_fuzz_mark(raw):
-            try:
-                msg = self._deserialize(raw, self._joint_state_type)
-            except Exception:  # the fuzzer's malformed bytes (publish_malformed_bytes): not the IK's
-                self.malformed_seen += 1
-                return
-            self._check("/cartesian/solution", msg, "all", ("position", "velocity"))
+            self._on_solution_bytes(raw)
 
     def _on_command(self, limb: str, msg):
         if msg.header.frame_id != FUZZ_MARK:
@@ -609,6 +604,8 @@ class Fuzzer(BackgroundNode):
                     data = bytes(rng.getrandbits(8) for _ in range(rng.randrange(0, 200)))
                 else:  # another encapsulation than CDR little-endian
                     data = b"\x01\x00" + valid[2:]
+                if _decodes(publisher.msg_type, data):  # a well-formed message after all: make it another encoding
+                    data = b"\x01" + data[1:] if data else b"\x01"
                 publisher.publish(data)
                 sent[topic] = sent.get(topic, 0) + 1
                 time.sleep(pace_s)
@@ -791,6 +788,19 @@ def rejections_logged(graph) -> dict[str, tuple[int, int]]:
         suppressed = sum(int(m.group(1)) for line in lines for m in _SUPPRESSED.finditer(line))
         out[name] = (len(lines), suppressed)
     return out
+
+
+def _decodes(msg_type, data: bytes) -> bool:
+    """Whether coman_ros.cdr reads `data` as a message of `msg_type` (the nodes' decoders)."""
+    from coman_ros.cdr import CdrError, JointStateDecoder, decode_imu, decode_wrench_stamped
+
+    decode = {"JointState": JointStateDecoder().decode, "Imu": decode_imu,
+              "WrenchStamped": decode_wrench_stamped}[msg_type.__name__]
+    try:
+        decode(data)
+    except CdrError:
+        return False
+    return True
 
 
 # The inputs the nodes decode from serialized bytes (coman_ros.cdr), and the process that logs each rejection.
