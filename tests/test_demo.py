@@ -200,6 +200,163 @@ def test_demo_bag_reads_back_with_every_topic_and_its_messages(demo):
     assert abs(stamp - t_ns * 1e-9) < 0.01
 
 
+def _ns(stamp) -> int:
+    return stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def _xyzquat(t) -> np.ndarray:
+    v, r = t.transform.translation, t.transform.rotation
+    return np.array([v.x, v.y, v.z, r.x, r.y, r.z, r.w])
+
+
+def test_demo_bag_shows_the_robot_in_3d_one_tf_tree_its_forward_kinematics_and_the_targets(demo):
+    """What Foxglove's 3D panel needs (coman_bringup.bag_scene): /robot_description, /tf + /tf_static (one tree
+    of every URDF link under world at every /tf, poses = pinocchio's forward kinematics of the recorded state),
+    /task_targets at the IK's references, in ik_world where the robot's frames are."""
+    import pinocchio as pin
+
+    from coman_bringup.bag_scene import TASKS, TF_PERIOD_NS
+    from coman_description import build_pinocchio_model, model_joint_index, urdf_path
+
+    topics = bag_info(demo.bag)["topics"]
+    assert topics["/robot_description"] == {"type": "std_msgs/msg/String", "count": 1}
+    for topic, kind in (("/tf", "tf2_msgs/msg/TFMessage"), ("/tf_static", "tf2_msgs/msg/TFMessage"),
+                        ("/task_targets", "visualization_msgs/msg/MarkerArray")):
+        assert topics.get(topic, {}).get("type") == kind, (topic, topics.get(topic))
+    references = {f"/cartesian/{task}/current_reference": task for task in TASKS}
+    states, bases, tfs, statics, markers = {}, {}, [], [], []
+    refs = {task: [] for task in TASKS}
+    description = None
+    for topic, _, msg in read_messages(demo.bag, topics={"/robot_description", "/joint_states", "/ground_truth/odom",
+                                                         "/tf", "/tf_static", "/task_targets", *references}):
+        if topic == "/joint_states":
+            states[_ns(msg.header.stamp)] = msg
+        elif topic == "/ground_truth/odom":
+            p, o = msg.pose.pose.position, msg.pose.pose.orientation
+            bases[_ns(msg.header.stamp)] = np.array([p.x, p.y, p.z, o.x, o.y, o.z, o.w])
+        elif topic == "/tf":
+            tfs.append((msg, statics[-1] if statics else None))
+        elif topic == "/tf_static":
+            statics.append(msg)
+        elif topic == "/task_targets":
+            markers.append(msg)
+        elif topic == "/robot_description":
+            description = msg.data
+        else:
+            refs[references[topic]].append((_ns(msg.header.stamp), msg.pose))
+    assert description == urdf_path().read_text()  # the bridge's, the file pinocchio and MuJoCo load
+
+    # one tree rooted at world holding every URDF link, at every /tf (with the /tf_static in effect then)
+    links, checked, stamps = set(DESC.frames), set(), []
+    for msg, static in tfs:
+        assert static is not None, "a /tf before any /tf_static"
+        stamp = {_ns(t.header.stamp) for t in msg.transforms}
+        assert len(stamp) == 1 and len(msg.transforms) == 1 + DESC.n_joints
+        stamps.append(stamp.pop())
+        pairs = tuple((t.header.frame_id, t.child_frame_id) for t in list(static.transforms) + list(msg.transforms))
+        if pairs in checked:
+            continue
+        parent = dict((child, par) for par, child in pairs)
+        assert len(parent) == len(pairs), "a frame with two parents"
+        assert links <= set(parent), links - set(parent)
+        for link in parent:
+            frame, hops = link, 0
+            while frame != "world":
+                frame, hops = parent[frame], hops + 1
+                assert hops <= len(parent), f"{link}: a cycle"
+        checked.add(pairs)
+    # every 10 ms of robot time from the first recorded state with its ground-truth pose (the recorder subscribes
+    # as it discovers the topics: the robot may have taken its first steps by then) to the end, each from a
+    # recorded state and pose of its stamp
+    start, end = min(set(states) & set(bases)), max(states)
+    assert stamps == sorted(set(stamps)) and stamps[0] <= start + TF_PERIOD_NS and stamps[-1] >= end - 5 * TF_PERIOD_NS
+    assert len(stamps) >= 0.95 * (end - start) / TF_PERIOD_NS, (len(stamps), start, end)
+    assert all(t in states and t in bases for t in stamps)
+
+    # every link's pose from /tf + /tf_static = pinocchio's forward kinematics of the recorded state (every 5th)
+    model = build_pinocchio_model()
+    data = model.createData()
+    idx_q, _ = model_joint_index(model)
+    fids = {link: model.getFrameId(link, pin.FrameType.BODY) for link in DESC.frames}
+
+    def truth(t):
+        msg = states[t]
+        assert list(msg.name) == list(DESC.joint_names)
+        q = pin.neutral(model)
+        q[:7] = bases[t]
+        q[idx_q] = msg.position
+        pin.framesForwardKinematics(model, data, q)
+        return q
+
+    worst = [0.0, 0.0]
+    for k, (msg, static) in enumerate(tfs):
+        if k % 5 and k != len(tfs) - 1:
+            continue
+        truth(stamps[k])
+        children = {}
+        for t in list(static.transforms) + list(msg.transforms):
+            children.setdefault(t.header.frame_id, []).append((t.child_frame_id, pin.XYZQUATToSE3(_xyzquat(t))))
+        poses, todo = {"world": pin.SE3.Identity()}, ["world"]
+        while todo:
+            frame = todo.pop()
+            for child, m in children.get(frame, []):
+                poses[child] = poses[frame] * m
+                todo.append(child)
+        for link, fid in fids.items():
+            expected = data.oMf[fid]
+            worst[0] = max(worst[0], float(np.linalg.norm(poses[link].translation - expected.translation)))
+            worst[1] = max(worst[1], float(np.linalg.norm(pin.log3(poses[link].rotation.T @ expected.rotation))))
+    assert worst[0] < 1e-4 and worst[1] < 1e-4, worst  # 0.1 mm, 0.1 mrad (computed from the same model: ~1e-15)
+
+    # ik_world: the ground-truth midpoint of the soles at the first targets, in the last (complete) /tf_static
+    (ik,) = [t for t in statics[-1].transforms if t.child_frame_id == "ik_world"]
+    assert ik.header.frame_id == "world" and len(statics[-1].transforms) == len(statics[0].transforms) + 1
+    first = min(_ns(m.markers[0].header.stamp) for m in markers)
+    truth(first)
+    mid = 0.5 * (data.oMf[fids["l_sole"]].translation + data.oMf[fids["r_sole"]].translation)
+    np.testing.assert_allclose(_xyzquat(ik), [*mid, 0.0, 0.0, 0.0, 1.0], rtol=0, atol=1e-9)
+    ik_world = _xyzquat(ik)[:3]
+
+    # the targets: each shown marker is one of its task's recorded references (at most 0.25 s old); none while the
+    # IK is dead; the swing foot's only around the swing; where the robot's frames are: median within 3 mm (the
+    # compliant robot's own offsets, measured 0.95-1.13 mm in two of these runs, 0.15-0.21 mm in one without the
+    # balance phase; the IK's world is 10.8 mm away from the simulation's in x, ik_world takes that out)
+    m = _marks(demo.series)
+    by_task = {task: {} for task in TASKS}  # position -> the stamps of the references there
+    for task in TASKS:
+        for t, p in refs[task]:
+            by_task[task].setdefault((p.position.x, p.position.y, p.position.z), []).append(t)
+    shown = {task: [] for task in TASKS}
+    offsets = {"r_wrist": [], "l_wrist": [], "com": []}
+    for k, msg in enumerate(markers):
+        assert [mk.id for mk in msg.markers] == list(range(len(TASKS)))
+        t = _ns(msg.markers[0].header.stamp)
+        for task, mk in zip(TASKS, msg.markers):
+            assert mk.ns == "task_targets" and mk.header.frame_id == "ik_world" and mk.action in (0, 2)
+            if mk.action != 0:
+                continue
+            p = mk.pose.position
+            seen = by_task[task].get((p.x, p.y, p.z), [])
+            assert any(t - 250_000_000 <= r <= t + 50_000_000 for r in seen), (task, t, seen[:3])
+            shown[task].append(t * 1e-9)
+        if k % 5 == 0 and t in states and t in bases:
+            q = truth(t)
+            frame = {"r_wrist": data.oMf[fids["r_wrist"]].translation, "l_wrist": data.oMf[fids["l_wrist"]].translation,
+                     "com": pin.centerOfMass(model, data, q)}
+            for task in offsets:
+                mk = msg.markers[TASKS.index(task)]
+                if mk.action == 0:
+                    target = ik_world + [mk.pose.position.x, mk.pose.position.y, mk.pose.position.z]
+                    offsets[task].append(float(np.linalg.norm(target - frame[task])))
+    for task in ("com", "l_wrist", "r_wrist"):
+        assert shown[task], task
+        assert not [t for t in shown[task] if m["kill"] + 0.25 < t < m["restart"]], task  # the IK is down
+        assert len(offsets[task]) > 20 and np.median(offsets[task]) < 3e-3, (task, np.median(offsets[task]))
+    assert any(m["lifted"] <= t <= m["down"] for t in shown["l_sole"])
+    assert all(m["swing"] - 0.05 <= t <= m["swing_end"] + 0.25 for t in shown["l_sole"])
+    assert not shown["r_sole"]  # the right foot stays the stance foot
+
+
 # ============================================================================================ without DDS
 def test_bag_writer_round_trip_of_raw_cdr(tmp_path):
     bag = BagWriter(tmp_path / "b")

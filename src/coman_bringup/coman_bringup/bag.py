@@ -10,7 +10,13 @@ Log time of a message: by default the robot's clock (sim time: the latest stamp 
 has seen; 0 before the first), as `ros2 bag record --use-sim-time` does, so that the bag's timeline is the
 simulation's and `ros2 bag play` replays it at the simulated rate; `--wall` for the receive wall time.
 
-  python -m coman_bringup.bag record DIR [--wall] [--ros-args ...]    (SIGTERM/SIGINT: close the bag and exit)
+`--tf` (what `coman demo --bag` passes): the recorder also writes /tf, /tf_static and /task_targets markers,
+computed from the /joint_states, /ground_truth/odom and /cartesian/<task>/current_reference it records
+(coman_bringup.bag_scene), so that Foxglove's 3D panel or RViz shows COMAN moving with its targets (the URDF:
+/robot_description, which the bridge publishes and the bag records). Those three topics of the graph, if any
+node published them, are then not recorded.
+
+  python -m coman_bringup.bag record DIR [--wall] [--tf] [--ros-args ...]  (SIGTERM/SIGINT: close the bag, exit)
   python -m coman_bringup.bag info DIR                                 (what `ros2 bag info` shows)
 """
 from __future__ import annotations
@@ -21,6 +27,7 @@ import signal
 import struct
 import sys
 import time
+import traceback
 from pathlib import Path
 
 # topics whose header stamp (first field, after the 4-byte CDR encapsulation) is the robot's clock
@@ -94,7 +101,7 @@ class BagWriter:
             self.writer.close()
 
 
-def run_recorder(path: Path, wall_time: bool = False, args=None) -> int:
+def run_recorder(path: Path, wall_time: bool = False, args=None, tf: bool = False) -> int:
     import rclpy
     from rclpy.executors import ExternalShutdownException
 
@@ -106,16 +113,32 @@ def run_recorder(path: Path, wall_time: bool = False, args=None) -> int:
     clock = {"ns": 0}
     subscriptions = {}
     skipped = set()
+    scene = None
+    if tf:
+        from coman_bringup.bag_scene import RobotScene
+
+        scene = RobotScene(bag, log_time=time.time_ns if wall_time else None)
 
     def on_message(topic, data):
+        nonlocal scene
         if topic in CLOCK_TOPICS and len(data) >= 12:
             sec, nanosec = struct.unpack_from("<iI" if data[1] == 1 else ">iI", data, 4)
             clock["ns"] = max(clock["ns"], sec * 1_000_000_000 + nanosec)
         bag.write(topic, time.time_ns() if wall_time else clock["ns"], data)
+        if scene is not None:
+            try:
+                scene.on_message(topic, data)
+            except Exception:  # the recording goes on without the scene
+                node.get_logger().error("bag: /tf and /task_targets stopped:\n" + traceback.format_exc())
+                scene = None
 
     def discover():
         for topic, types in node.get_topic_names_and_types():
             if topic in subscriptions or topic in skipped:
+                continue
+            if scene is not None and topic in scene.topics:
+                skipped.add(topic)
+                node.get_logger().warning(f"{topic}: written by this recorder (--tf); the graph's not recorded")
                 continue
             if len(types) != 1:
                 skipped.add(topic)
@@ -154,6 +177,9 @@ def run_recorder(path: Path, wall_time: bool = False, args=None) -> int:
         pass
     finally:
         bag.close()
+        if scene is not None:
+            node.get_logger().info("bag: " + ", ".join(f"{n} {t}" for t, n in scene.counts.items())
+                                   + " messages computed (--tf)")
         total = sum(bag.counts.values())
         node.get_logger().info(f"bag: {total} messages on {len(bag.counts)} topics written to {path}")
         executor.shutdown()
@@ -217,12 +243,14 @@ def main(argv=None) -> int:
     rec = sub.add_parser("record", help="record every topic until SIGTERM/SIGINT")
     rec.add_argument("path", help="bag directory to create (must not exist)")
     rec.add_argument("--wall", action="store_true", help="log time = receive wall time (default: robot clock)")
+    rec.add_argument("--tf", action="store_true", help="also write /tf, /tf_static (from /joint_states and "
+                     "/ground_truth/odom) and /task_targets markers (the IK's current references)")
     info = sub.add_parser("info", help="topics, types, counts, duration")
     info.add_argument("path")
     opts = parser.parse_args(remove_ros_args(argv)[1:])
     if opts.command == "info":
         return _print_info(opts.path)
-    return run_recorder(Path(opts.path), wall_time=opts.wall, args=argv)
+    return run_recorder(Path(opts.path), wall_time=opts.wall, args=argv, tf=opts.tf)
 
 
 if __name__ == "__main__":

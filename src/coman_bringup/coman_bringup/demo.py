@@ -17,7 +17,9 @@ it only through topics and parameter services, as a user's program would:
             wrist back to where it was
 Progress: one line per event and per second of robot time. Summary printed and written to
 out/<run>/summary.json, the recorded series to series.npz, PNG plots. `--video F.mp4`: offscreen MP4 rendered
-by the bridge's renderer process; `--bag DIR`: every topic as a ROS 2 bag (MCAP) by a recorder process.
+by the bridge's renderer process; `--bag DIR`: every topic as a ROS 2 bag (MCAP) by a recorder process, with
+/tf, /tf_static and the task targets (/task_targets markers) it computes (coman_bringup.bag_scene), and the
+bridge's /robot_description: Foxglove's 3D panel shows COMAN moving with its targets.
 """
 from __future__ import annotations
 
@@ -399,7 +401,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
     parser.add_argument("--restart-from-config", action="store_true",
                         help="restart the IK with config/wbc.yaml only (posture_beta 1), not the values it ran with")
     parser.add_argument("--video", default=None, metavar="FILE.mp4", help="render the run offscreen into an MP4")
-    parser.add_argument("--bag", default=None, metavar="DIR", help="record every topic as a ROS 2 bag (MCAP)")
+    parser.add_argument("--bag", default=None, metavar="DIR", help="record every topic as a ROS 2 bag (MCAP), "
+                        "with /tf, /tf_static and /task_targets markers for a 3D view")
     return parser
 
 
@@ -425,7 +428,7 @@ def _phases(args) -> list[str]:
 def _start_bag(graph, path: Path):
     from coman_bringup.processes import NodeProcess
 
-    argv = [sys.executable, "-m", "coman_bringup.bag", "record", str(path), "--ros-args", "-r",
+    argv = [sys.executable, "-m", "coman_bringup.bag", "record", str(path), "--tf", "--ros-args", "-r",
             "__node:=bag_recorder"]
     node = NodeProcess("bag", argv, graph.env, graph.run_dir / "logs" / "bag.log")
     graph.nodes["bag"] = node
