@@ -202,6 +202,7 @@ class SimBridge(Node):
         self._dropped_steps = 0
         self._held_steps = 0  # paced: wall-clock steps robot time did not take because the limbs held it back
         self.watchdog_trips = 0  # limbs switched to damping only while stepping
+        self._just_waited = False  # paced: the last pass waited on the commands (and took the ones that came)
         self._viewer = self._open_viewer() if viewer else None
         self._next_viewer_sync = 0.0
         self._video = self._open_video(video, video_fps) if video else None
@@ -465,7 +466,9 @@ class SimBridge(Node):
         if due <= 0:
             self._loop.sleep(self._pace_origin + (self.sim.steps + 1) * dt - now)
             return
-        self._take_queued_commands()
+        if not self._just_waited:  # after a wait on the commands, the ones there were taken by it
+            self._take_queued_commands()
+        self._just_waited = False
         allowed = self._steps_allowed(now)
         if due > allowed + self.max_catchup_steps:  # held back: drop the lead the limbs cannot follow
             dropped = due - allowed - self.max_catchup_steps
@@ -477,6 +480,7 @@ class SimBridge(Node):
             steps = min(steps, round(self.duration_s / dt) - self.sim.steps)
         if steps <= 0:  # waiting for a limb: its command, or the wall time after which it is declared dead
             self._take_commands(self._paced_wait_s(now))
+            self._just_waited = True
             return
         self.timer.start()
         for _ in range(steps):
