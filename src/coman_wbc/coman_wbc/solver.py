@@ -1,4 +1,7 @@
-"""The hierarchical solver (the paper's cascade, eq. 2-16 with the constraints): a cascade of QPs, one per level, each built once and warm-started.
+"""The hierarchical solver (the paper's eq. 2-16 with the constraints): by default the whole stack in one DAQP
+hierarchical call (`hierarchy="daqp"`), and the paper's cascade of QPs, one per level, each built once and
+warm-started, for the cycles that call cannot take (see coman_wbc/__init__.py) or with `hierarchy="cascade"`.
+The cascade, as the paper states it:
 
 Level i (0-based) with active tasks k, weights w_k, solves
 
