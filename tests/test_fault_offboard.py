@@ -49,7 +49,12 @@ def test_link_cut_2s_the_robot_stands_and_the_offboard_ik_resumes(offboard):
     # the cut was real: nothing came through while the link was down, in wall time and in robot time
     assert cut["solutions_received_during_cut"] == 0
     assert cut["longest_wall_time_without_solution_s"] >= cut["cut_wall_s"] - 0.2
-    assert cut["robot_time_without_ik_s"] >= cut["cut_robot_time_s"] - 0.02
+    # in robot time: the first solution after the cut is stamped when the link was back, not earlier (one computed
+    # from a state sent during the cut would be). Not the gap between the last solution before the cut and the first
+    # after against t_up - t_cut: t_cut is the recorder's latest joint state when the link went down, which lags
+    # the robot by the test process's own latency (in a fresh clone's quiet run 0.26 s of gap against 0.29 s)
+    assert cut["resume_robot_time_s"] >= -0.02, cut
+    assert cut["robot_time_without_ik_s"] >= 0.5 * cut["cut_robot_time_s"], cut  # and the IK was silent meanwhile
     assert cut["pelvis_drop_mm"] < 10.0
     # the IK continues from the q_d the limbs held: no jump; and it resumes (the 1 s figure: coman fault-test)
     assert cut["resume_jump_rad"] < 0.01  # (the operator moves the wrist at 2 cm/s meanwhile)

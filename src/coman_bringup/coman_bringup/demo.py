@@ -124,8 +124,9 @@ class Demo:
     def now(self) -> float:
         return self.rec.latest_joint_stamp
 
-    def event(self, label: str, mark: str | None = None) -> None:
-        t = self.now
+    def event(self, label: str, mark: str | None = None, at: float | None = None) -> None:
+        """Log and record `label` at robot time `at` (default: now)."""
+        t = self.now if at is None else at
         self.events.append((t, label))
         if mark:
             self.marks[mark] = t
@@ -186,10 +187,13 @@ class Demo:
 
     # ---- commands ---------------------------------------------------------------------------------------
     def set_param(self, name: str, value, label: str | None = None, mark: str | None = None) -> None:
+        """Set a parameter of /wbc; the event is at the robot time the request was sent: the IK may apply it before
+        the answer comes back (robot time goes on meanwhile), so the answer's time would be after its effect."""
+        sent_at = self.now
         ok, reason = self.params.set(name, value)
         if not ok:
             raise DemoError(f"/wbc rejected {name} := {value}: {reason}")
-        self.event(label or f"{name} := {value} (/wbc/set_parameters)", mark)
+        self.event(label or f"{name} := {value} (/wbc/set_parameters)", mark, at=sent_at)
 
     def latest_ref(self, task: str, after: float = -1.0):
         msg = self.rec.latest.get(f"reference_{task}")
