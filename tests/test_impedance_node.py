@@ -153,9 +153,11 @@ def test_follows_the_solution_and_holds_the_last_setpoint_when_it_stops(graph, r
     np.testing.assert_allclose(command.velocity, 0.1)
     assert (np.asarray(command.effort) != 0.0).any()
     # the IK dies: after setpoint_timeout (0.1 s) of robot time the velocity drops, not before; the position
-    # stays. The last solution was sent for the state stamped t and taken at t or at the next state (it may come
-    # after its state): the velocity stays through t + 0.099 and is 0 from t + 0.103 (the steps between: the
-    # timeout's boundary, within float rounding of the stamps, and the solution's one-step uncertainty)
+    # stays. The last solution was sent for the state stamped t and taken at the tick of t or of the next state (it
+    # may come after its state); a solution's time is the limb's clock when it is taken, the stamp of the state
+    # before (t - 0.001 or t). So the velocity stays through t + 0.098 (0.099 s after t - 0.001: below the
+    # timeout) and is 0 from t + 0.102 (0.102 s after t: above it); the steps between are the timeout's boundary,
+    # within float rounding of the stamps (a fresh clone saw the drop at t + 0.099: 0.1 s after t - 0.001)
     last_sent = t
     velocities = {}
     for k in range(1, 151):
@@ -163,9 +165,9 @@ def test_follows_the_solution_and_holds_the_last_setpoint_when_it_stops(graph, r
         velocities[k] = np.asarray(command.velocity)
         np.testing.assert_array_equal(command.position, target[index])
     for k, velocity in velocities.items():
-        if k <= 99:
+        if k <= 98:
             np.testing.assert_allclose(velocity, 0.1, err_msg=f"qdot_d dropped {k} ms after the last solution")
-        elif k >= 103:
+        elif k >= 102:
             np.testing.assert_array_equal(velocity, 0.0, err_msg=f"qdot_d still set {k} ms after the last solution")
 
 
