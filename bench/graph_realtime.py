@@ -1,4 +1,7 @@
-"""Benchmark: the whole robot graph (bridge + five impedance processes [+ the IK at 250 Hz]) on this machine.
+"""Benchmark: the whole robot graph (bridge + the five limbs' impedance nodes [+ the IK at 250 Hz]) on this machine.
+
+The limbs run in one process (coman_impedance.host), or with `--limb-processes` (and always for a baseline
+that predates the host) one process each.
 
 For each run it prints the real-time factor, CPU per process (user+system from /proc over the window), the
 watchdog trips and paced waits the bridge logged, whether COMAN fell, and the latency from /joint_states to
@@ -156,12 +159,21 @@ def tree_env(graph: Graph, tree: Path) -> None:
     graph.env["PYTHONPATH"] = os.pathsep.join(paths + [p for p in [graph.env.get("PYTHONPATH")] if p])
 
 
-def start(graph: Graph, tree: Path, mode: str, ik: bool) -> None:
+def has_limb_host(tree: Path) -> bool:
+    """Whether `tree` can run the five limbs in one process (coman_impedance.host)."""
+    return (tree / "src/coman_impedance/coman_impedance/host.py").exists()
+
+
+def start(graph: Graph, tree: Path, mode: str, ik: bool, limb_processes: bool) -> None:
     config = tree / "config"
     graph.add("sim_bridge", "sim_bridge_node", [config / "sim_bridge.yaml"], {"mode": mode})
-    for limb in LIMBS:
-        graph.add(f"impedance_{limb}", "impedance_node", [config / "impedance.yaml"], {"limb": limb},
-                  namespace="/impedance", node_name=limb)
+    if limb_processes or not has_limb_host(tree):
+        for limb in LIMBS:
+            graph.add(f"impedance_{limb}", "impedance_node", [config / "impedance.yaml"], {"limb": limb},
+                      namespace="/impedance", node_name=limb)
+    else:
+        graph.add("impedance_limbs", "impedance_limbs", [config / "impedance.yaml"], namespace="/impedance",
+                  node_name=False, args=LIMBS)
     if ik:
         graph.add("wbc", "wbc_node", [config / "wbc.yaml"])
 
@@ -174,7 +186,7 @@ def run_once(label: str, tree: Path, args, domain: int) -> dict:
     result = {"label": label}
     with Graph(domain, run_dir) as graph:
         tree_env(graph, tree)
-        start(graph, tree, args.mode_of[label], args.ik)
+        start(graph, tree, args.mode_of[label], args.ik, args.limb_processes)
         if args.echo:
             echo = subprocess.Popen([sys.executable, "-c", ECHO], env=graph.env, stdout=subprocess.DEVNULL,
                                     stderr=subprocess.DEVNULL)
@@ -254,6 +266,8 @@ def main():
                     "/ground_truth/odom attached (ros2 topic echo's cost)")
     ap.add_argument("--baseline", default=None, metavar="REF", help="also run git commit REF, alternately")
     ap.add_argument("--rounds", type=int, default=1, help="runs of each (with --baseline: A B A B ...)")
+    ap.add_argument("--limb-processes", action="store_true", help="one process per limb (the layout before "
+                    "coman_impedance.host, which a baseline without it always runs) instead of one for all five")
     ap.add_argument("--domain", type=int, default=97)
     args = ap.parse_args()
     trees = {"this checkout": ROOT}

@@ -2,11 +2,14 @@
 
 A driver process plays the bridge (the 29-joint /joint_states, /imu/data, four /ft/*, /ground_truth/odom per
 step, as serialized bytes) and, for `--node bridge`, the five limbs (a command answering each state). The node
-under test is the real one (`impedance_node` of a limb, `wbc_node`, or `sim_bridge_node`), from this checkout
-or from a git commit (`--baseline REF`, a temporary worktree), alternately in one run. Printed: the node's CPU
-(user+system, /proc) per second and per message it answered, and its answers per second.
+under test is the real one (`impedance_node` of a limb, `impedance_limbs` of all five with `--node limbs`,
+`wbc_node`, or `sim_bridge_node`), from this checkout or from a git commit (`--baseline REF`, a temporary
+worktree), alternately in one run. Printed: the node's CPU (user+system, /proc) per second, per message it
+answered and per state answered (the limbs' process answers each state with five commands), and its answers
+per second.
 
     .venv/bin/python bench/node_tick.py --node left_leg --seconds 10 --baseline af825e9 --rounds 2
+    .venv/bin/python bench/node_tick.py --node limbs --seconds 10
     .venv/bin/python bench/node_tick.py --node wbc --seconds 10
 
 Not the whole graph (bench/graph_realtime.py): one node at a time, so the figures are its own, not the
@@ -120,6 +123,9 @@ def node_argv(tree: Path, node: str) -> list[str]:
     if node == "bridge":
         return [sys.executable, "-m", "coman_sim_bridge.sim_bridge_node", "--ros-args", "-r", "__node:=sim_bridge",
                 "--params-file", str(config / "sim_bridge.yaml"), "-p", "mode:=realtime"]
+    if node == "limbs":  # the five limbs' nodes in one process (coman_impedance.host)
+        return [sys.executable, "-m", "coman_impedance.host", "--ros-args", "-r", "__ns:=/impedance",
+                "--params-file", str(config / "impedance.yaml")]
     return [sys.executable, "-m", "coman_impedance.impedance_node", "--ros-args", "-r", "__ns:=/impedance", "-r",
             f"__node:={node}", "--params-file", str(config / "impedance.yaml"), "-p", f"limb:={node}"]
 
@@ -143,13 +149,15 @@ def run_once(label: str, tree: Path, args, env: dict) -> dict:
     proc.terminate()
     proc.wait()
     per_s = answers / (args.seconds + 2.0)
+    ticks_per_s = per_s / (5 if args.node == "limbs" else 1)  # the limbs' process answers a state five times
     return {"label": label, "cpu_pct": 100 * cpu / wall, "answers_per_s": per_s,
-            "us_per_answer": 1e6 * cpu / wall / per_s if per_s else float("nan")}
+            "us_per_answer": 1e6 * cpu / wall / per_s if per_s else float("nan"),
+            "us_per_tick": 1e6 * cpu / wall / ticks_per_s if ticks_per_s else float("nan")}
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--node", default="left_leg", help="a limb, wbc or bridge")
+    ap.add_argument("--node", default="left_leg", help="a limb, limbs (all five in one process), wbc or bridge")
     ap.add_argument("--seconds", type=float, default=10.0)
     ap.add_argument("--startup", type=float, default=6.0, help="wall time given to the node's start-up [s]")
     ap.add_argument("--baseline", default=None, metavar="REF")
@@ -175,7 +183,8 @@ def main() -> None:
             for label, tree in trees.items():
                 r = run_once(label, tree, args, env)
                 print(f"  [{label:24s}] CPU {r['cpu_pct']:5.1f} % of a core, {r['answers_per_s']:6.0f} answers/s, "
-                      f"{r['us_per_answer']:6.0f} us of CPU per answer", flush=True)
+                      f"{r['us_per_answer']:6.0f} us of CPU per answer, {r['us_per_tick']:6.0f} per state answered",
+                      flush=True)
     finally:
         if worktree is not None:
             subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(worktree)],

@@ -68,6 +68,9 @@ class _Graph:
     def add_impedance(self, limb):
         self.calls.append(("impedance", limb))
 
+    def add_limbs(self, limbs):
+        self.calls.append(("limbs", tuple(limbs)))
+
     def add_wbc(self, params):
         self.calls.append(("wbc", params))
 
@@ -77,8 +80,8 @@ def test_start_robot_adds_the_bridge_five_limbs_and_the_ik_if_asked():
 
     g = _Graph()
     graph_start.start_robot(g, "lockstep", {"video": "x.mp4"}, ik=True, ik_params={"max_com_velocity": 0.05})
-    assert g.calls == ([("sim_bridge", {"mode": "lockstep", "video": "x.mp4"})]
-                       + [("impedance", limb) for limb in LIMBS] + [("wbc", {"max_com_velocity": 0.05})])
+    assert g.calls == ([("sim_bridge", {"mode": "lockstep", "video": "x.mp4"}), ("limbs", LIMBS),
+                        ("wbc", {"max_com_velocity": 0.05})])
     g = _Graph()
-    graph_start.start_robot(g, "paced")
+    graph_start.start_robot(g, "paced", limb_processes=True)
     assert g.calls == [("sim_bridge", {"mode": "paced"})] + [("impedance", limb) for limb in LIMBS]

@@ -5,6 +5,7 @@ from __future__ import annotations
 import pytest
 
 from coman_bringup.fault_test import run_bridge_restart, start_graph
+from coman_description import LIMBS
 from coman_ros.robot_clock import RobotClock
 
 
@@ -29,8 +30,8 @@ def test_bridge_restart_impedance_nodes_and_ik_wait_and_start_again_from_the_mea
     start_graph(graph, fault_run.rec)
     result = run_bridge_restart(fault_run, down_s=2.0, after_s=0.5)
     assert result["all_alive"], graph.status()
-    nodes = [n for n in graph.nodes if n != "sim_bridge"]
-    assert set(result["silence_logged"]) == set(nodes)
+    nodes = {*LIMBS, "wbc"}  # each limb's node (five in one process), the IK
+    assert set(result["silence_logged"]) == nodes
     assert all(n > 0 for n in result["silence_logged"].values()), result["silence_logged"]
     assert all(n > 0 for n in result["restart_logged"].values()), result["restart_logged"]
     # the setpoints held before would have been a jump for the new robot (the wrist was 5 cm forward) ...

@@ -75,7 +75,7 @@ def test_malformed_data_on_every_input_crashes_nothing_and_no_bad_value_reaches_
     expected = {"sim_bridge": [*(f"rejected /impedance/{limb}/command" for limb in LIMBS),
                                "rejected /sim/external_wrench",
                                f"rejected /sim/external_wrench on '{FLOOD_PUSH_BODY}'"],  # the flood's push
-                "impedance_right_leg": ["/cartesian/solution rejected", "/imu/data rejected",
+                "right_leg": ["/cartesian/solution rejected", "/imu/data rejected",
                                         "/joint_states rejected", "/ft/r_ankle rejected"],
                 "wbc": ["/cartesian/r_wrist/reference", "/cartesian/com/velocity_reference", "from the pelvis",
                         "/joint_states rejected"],
@@ -90,12 +90,13 @@ def test_malformed_data_on_every_input_crashes_nothing_and_no_bad_value_reaches_
     wall = time.monotonic() - run.started_wall
     bound = 5 * (wall / 2.0 + 1.0)
     flood_rejections = {"/cartesian/r_wrist/reference": ("wbc", "/cartesian/r_wrist/reference contains NaN"),
-                        "/cartesian/solution": ("impedance_waist", "/cartesian/solution rejected"),
+                        "/cartesian/solution": ("waist", "/cartesian/solution rejected"),
                         "/sim/external_wrench": ("sim_bridge", "rejected /sim/external_wrench")}
     assert set(flood_rejections) == set(FLOOD_TOPICS)
     for topic in FLOOD_TOPICS:
         process, text = flood_rejections[topic]
-        assert log_lines(graph, process, text) <= bound, f"{process}: {topic} not throttled"
+        logger = f"impedance.{process}" if process in LIMBS else None  # one node's lines, where a process hosts five
+        assert log_lines(graph, process, text, logger) <= bound, f"{process}: {topic} not throttled"
 
 
 def test_the_bridge_rejects_future_and_stale_commands_and_takes_back_limbs_that_all_went_silent(graph, ros_node):

@@ -69,7 +69,7 @@ def test_stands_10s_on_impedance_only_and_holds_its_posture(graph, recorder):
 
 
 def test_killed_arm_goes_on_damping_within_20ms_and_restart_resumes_without_torque_jump(graph, recorder):
-    start_robot(graph, "lockstep")
+    start_robot(graph, "lockstep", limb_processes=True)  # the arm in a process of its own, killed alone
     assert wait_sim_time(recorder, graph, 1.0, timeout_s=120.0)
     arm = DESC.limb_index("right_arm")
     graph.nodes["impedance_right_arm"].kill()

@@ -22,23 +22,27 @@ STOP_WITHIN_S = 2.0
 BAD_OUTPUT = ("Traceback", "Aborted", "terminate called", "leaked", "Fatal Python error", "[FATAL]")
 
 
-def launch_command_lines() -> dict[str, list[str]]:
-    """What coman.launch.py starts (its Node actions: package executables, names, namespaces, parameters)."""
+def launch_command_lines(limb_processes: bool) -> dict[str, list[str]]:
+    """What coman.launch.py starts (its Node actions: package executables, names, namespaces, parameters,
+    arguments), with its argument limb_processes."""
     lines = {"sim_bridge": node_argv("sim_bridge_node", ["sim_bridge.yaml"], {"mode": "paced"}, name="sim_bridge")}
-    for limb in LIMBS:
-        lines[limb] = node_argv("impedance_node", ["impedance.yaml"], {"limb": limb}, name=limb,
-                                namespace="/impedance")
+    if limb_processes:
+        for limb in LIMBS:
+            lines[limb] = node_argv("impedance_node", ["impedance.yaml"], {"limb": limb}, name=limb,
+                                    namespace="/impedance")
+    else:
+        lines["limbs"] = node_argv("impedance_limbs", ["impedance.yaml"], namespace="/impedance", args=LIMBS)
     lines["wbc"] = node_argv("wbc_node", ["wbc.yaml"], name="wbc")
     return lines
 
 
 @pytest.fixture
-def process_group(domain_id, tmp_path):
+def process_group(domain_id, tmp_path, request):
     env = graph_env(domain_id, tmp_path / "ros_logs")
     procs: dict[str, subprocess.Popen] = {}
     logs = {}
     leader = None
-    for name, argv in launch_command_lines().items():
+    for name, argv in launch_command_lines(request.param).items():
         logs[name] = open(tmp_path / f"{name}.log", "wb")
         proc = subprocess.Popen(argv, env=env, stdout=logs[name], stderr=subprocess.STDOUT,
                                 process_group=0 if leader is None else leader)
@@ -89,15 +93,20 @@ def _node_names(domain_id) -> list[tuple[str, str]]:
         rclpy.try_shutdown(context=context)
 
 
-@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+@pytest.mark.parametrize("process_group, signum", [(False, signal.SIGINT), (False, signal.SIGTERM),
+                                                    (True, signal.SIGINT)],
+                         ids=["limbs-in-one-SIGINT", "limbs-in-one-SIGTERM", "limb-processes-SIGINT"],
+                         indirect=["process_group"])
 def test_the_launch_graph_has_unique_names_and_stops_cleanly_on_a_signal_to_its_group(process_group, domain_id,
-                                                                                      signum):
+                                                                                      signum, request):
     procs, group, log_dir = process_group
+    limb_processes = "limb-processes" in request.node.callspec.id
     _wait_running(procs, log_dir)
-    if signum == signal.SIGINT:  # the names once is enough
+    if signum == signal.SIGINT:  # the names once per layout is enough
         names = _node_names(domain_id)
         assert len(names) == len(set(names)), f"duplicate node names: {sorted(names)}"
-        assert ("wbc_sampled", "/") in names and ("left_arm_sampled", "/impedance") in names
+        helper = ("left_arm_sampled" if limb_processes else "limbs_sampled", "/impedance")
+        assert ("wbc_sampled", "/") in names and helper in names, sorted(names)
     sent = time.monotonic()
     os.killpg(group, signum)
     for name, proc in procs.items():

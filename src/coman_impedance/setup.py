@@ -23,6 +23,7 @@ setup(
     entry_points={
         "console_scripts": [
             'impedance_node = coman_impedance.impedance_node:main',
+            'impedance_limbs = coman_impedance.host:main',
             'cartesian_stiffness_node = coman_impedance.cartesian_stiffness_node:main',
         ],
     },

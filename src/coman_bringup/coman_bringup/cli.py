@@ -21,6 +21,7 @@ import time
 from pathlib import Path
 
 from coman_bringup.graph_start import new_run_dir, start_robot, stop_on_signals
+from coman_ros.stamp import stamp_seconds
 
 
 class _RobotClockWatch:
@@ -44,7 +45,7 @@ class _RobotClockWatch:
         self.executor.add_node(self.node)
 
     def _on_clock(self, msg) -> None:
-        self.robot_time = msg.clock.sec + 1e-9 * msg.clock.nanosec
+        self.robot_time = stamp_seconds(msg.clock)
 
     def spin(self, seconds: float) -> None:
         end = time.monotonic() + seconds
@@ -76,7 +77,7 @@ def cmd_up(args) -> int:
     run_dir = new_run_dir(args.out, "up")
     stop = stop_on_signals()
     with Graph(domain, run_dir) as graph:
-        start_robot(graph, args.mode, {"viewer": args.viewer}, ik=not args.no_ik)
+        start_robot(graph, args.mode, {"viewer": args.viewer}, ik=not args.no_ik, limb_processes=args.limb_processes)
         if args.cartesian_stiffness:
             graph.add_cartesian_stiffness()
         print(f"coman up: {args.mode} mode, domain {domain}, logs in {run_dir / 'logs'}  (Ctrl-C stops everything)")
@@ -159,6 +160,9 @@ def main(argv=None) -> int:
     up.add_argument("--viewer", action="store_true", help="open the MuJoCo viewer (needs a desktop)")
     up.add_argument("--no-ik", action="store_true", help="the robot only: bridge and impedance nodes")
     up.add_argument("--restart-ik", action="store_true", help="restart the IK whenever it dies")
+    up.add_argument("--limb-processes", action="store_true",
+                    help="one process per limb (isolated from each other, at several times the CPU) instead of the "
+                         "five limbs' nodes in one process")
     up.add_argument("--cartesian-stiffness", action="store_true",
                     help="also start cartesian_stiffness_node (Cartesian stiffness requests, docs/impedance.md)")
     up.add_argument("--domain", type=int, default=None, help="ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID or 0)")

@@ -34,6 +34,8 @@ from pathlib import Path
 
 import numpy as np
 
+from coman_ros.stamp import header_seconds as _stamp
+
 PHASES = ("beta", "wrist", "balance", "restart")
 WRIST_DX = 0.10  # the wrist goes 10 cm forward (world x)
 REACHED_M = 3e-4  # a filtered reference within this of its target has arrived
@@ -77,10 +79,6 @@ class Timing:
 def _pose_xyz(msg) -> np.ndarray:
     p = msg.pose.position
     return np.array([p.x, p.y, p.z])
-
-
-def _stamp(msg) -> float:
-    return msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
 
 
 def ik_down_time(solutions: np.ndarray, n_before: int, kill_t: float) -> float:

@@ -30,6 +30,7 @@ import numpy as np
 
 from coman_bringup.background import BackgroundNode
 from coman_bringup.demo import REF_TIMEOUT_S, Demo, DemoError, Timing
+from coman_ros.stamp import header_seconds as _stamp
 
 FAULTS = ("ik", "limb", "bridge", "offboard")
 # the IK's reference filter as the demo runs it (slow CoM), and the robot's limits the table checks against
@@ -81,10 +82,6 @@ def damping_delay(first_damped: float, last_command: float, dt: float = 0.001) -
     return first_damped - dt - last_command
 
 
-def _stamp(msg) -> float:
-    return msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
-
-
 class FaultRun(Demo):
     """The demo's waits and commands (robot-time waits, events, references), plus the wrist teleop twist."""
 
@@ -132,11 +129,12 @@ class FaultRun(Demo):
         return float(self.rec.array("odom")[-1, 3])
 
 
-def start_graph(graph, rec, ik: bool = True):
-    """The robot (bridge + five impedance nodes, lockstep) and the IK, running."""
+def start_graph(graph, rec, ik: bool = True, limb_processes: bool = False):
+    """The robot (bridge + five impedance nodes, lockstep; with `limb_processes` a process per limb) and the IK,
+    running."""
     from coman_bringup.graph_start import start_robot
 
-    start_robot(graph, "lockstep", ik=ik, ik_params=IK_PARAMS)
+    start_robot(graph, "lockstep", ik=ik, ik_params=IK_PARAMS, limb_processes=limb_processes)
     if not rec.wait_for(lambda: rec.latest_joint_stamp > 0.0 or not all(graph.status().values()), 120.0) \
             or rec.latest_joint_stamp <= 0.0:
         raise DemoError(f"the simulation did not start; see {graph.run_dir / 'logs'}")
@@ -298,7 +296,8 @@ def run_limb_failure(run: FaultRun, limb: str = "right_arm", dead_s: float = 1.0
 
 # ---------------------------------------------------------------------------------------------- the bridge restarts
 def _logged(graph, names, text: str) -> dict:
-    return {n: graph.nodes[n].log_path.read_text(errors="replace").count(text) for n in names}
+    """Lines with `text` that each of `names` (a limb's node, or a process) logged."""
+    return {n: graph.log_lines(n, text, f"impedance.{n}" if n in graph.limb_process else None) for n in names}
 
 
 def run_bridge_restart(run: FaultRun, down_s: float = 2.0, wrist_dx: float = 0.05, after_s: float = 1.5) -> dict:
@@ -327,7 +326,8 @@ def run_bridge_restart(run: FaultRun, down_s: float = 2.0, wrist_dx: float = 0.0
         if dead:
             raise DemoError(f"{', '.join(dead)} died while the bridge was down")
         time.sleep(0.05)
-    others = [n for n in graph.nodes if n != "sim_bridge"]
+    others = [*graph.limb_process, *(n for n in graph.nodes if n != "sim_bridge" and n not in
+                                     graph.limb_process.values())]  # each limb's node, the IK
     at_restart = rec.counts()
     n_solutions = rec.count("solution")
     graph.restart("sim_bridge")
@@ -621,7 +621,8 @@ def run_offboard(run_dir: Path, domain: int, cuts, allow_list: bool = True, cut_
 
 
 # ---------------------------------------------------------------------------------------------- the run
-def _graph_part(name: str, domain: int, run_dir: Path, stop: dict, body, ik: bool = True) -> dict:
+def _graph_part(name: str, domain: int, run_dir: Path, stop: dict, body, ik: bool = True,
+                limb_processes: bool = False) -> dict:
     """One scenario in a fresh graph (its own domain and log folder); its recorded series kept for the plots."""
     from coman_bringup.env import apply_to_this_process
     from coman_bringup.processes import Graph
@@ -635,7 +636,7 @@ def _graph_part(name: str, domain: int, run_dir: Path, stop: dict, body, ik: boo
         rec = Recorder(domain)
         run = FaultRun(graph, rec, part_dir, stop)
         try:
-            start_graph(graph, rec, ik=ik)
+            start_graph(graph, rec, ik=ik, limb_processes=limb_processes)
             run.wall_start = time.monotonic()
             result = body(run)
         except DemoError as exc:
@@ -853,8 +854,11 @@ def run_fault_test(args) -> int:
         results["ik"] = _graph_part("ik", domain, run_dir, stop, lambda run: run_ik_restarts(run, args.cycles, cfg))
         results["ik"]["imports"] = import_times(graph_env(domain, run_dir / "ros_logs"))
     if wanted("limb"):
-        results["limb"] = _graph_part("limb", domain + 1, run_dir, stop, run_limb_failure, ik=False)
-        results["limb_with_ik"] = _graph_part("limb_with_ik", domain + 2, run_dir, stop, run_limb_failure)
+        # a limb killed alone: each limb in a process of its own
+        results["limb"] = _graph_part("limb", domain + 1, run_dir, stop, run_limb_failure, ik=False,
+                                      limb_processes=True)
+        results["limb_with_ik"] = _graph_part("limb_with_ik", domain + 2, run_dir, stop, run_limb_failure,
+                                              limb_processes=True)
     if wanted("bridge"):
         results["bridge"] = _graph_part("bridge", domain + 3, run_dir, stop, run_bridge_restart)
     if wanted("offboard"):

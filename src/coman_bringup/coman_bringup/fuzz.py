@@ -803,16 +803,16 @@ def _decodes(msg_type, data: bytes) -> bool:
     return True
 
 
-# The inputs the nodes decode from serialized bytes (coman_ros.cdr), and the process that logs each rejection.
-WIRE_TOPICS = {"/joint_states": ("impedance_waist", "wbc"), "/cartesian/solution": ("impedance_waist",),
-               "/imu/data": ("impedance_left_leg",), "/ft/l_ankle": ("impedance_left_leg",),
+# The inputs the nodes decode from serialized bytes (coman_ros.cdr), and who logs each rejection: a process, or
+# a limb (whose process is graph.limb_process[limb]: its own, or the one of all the limbs).
+WIRE_TOPICS = {"/joint_states": ("waist", "wbc"), "/cartesian/solution": ("waist",),
+               "/imu/data": ("left_leg",), "/ft/l_ankle": ("left_leg",),
                **{f"/impedance/{limb}/command": ("sim_bridge",) for limb in LIMBS}}
 
 
-def log_lines(graph, process: str, text: str) -> int:
-    node = graph.nodes[process]
-    return sum(text in line for line in node.log_path.read_text(errors="replace").splitlines()) \
-        if node.log_path.exists() else 0
+def log_lines(graph, name: str, text: str, logger: str | None = None) -> int:
+    """graph.log_lines: lines of `name`'s process log with `text` (by `logger`, if given)."""
+    return graph.log_lines(name, text, logger)
 
 
 # ---------------------------------------------------------------------------------------------- the run

@@ -20,11 +20,17 @@ def new_run_dir(out: str | None, tag: str) -> Path:
     return path
 
 
-def start_robot(graph, mode: str, bridge_params: dict | None = None, ik: bool = False, ik_params=None):
-    """The bridge and the five impedance processes (the robot), and the whole-body IK if `ik`."""
+def start_robot(graph, mode: str, bridge_params: dict | None = None, ik: bool = False, ik_params=None,
+                limb_processes: bool = False):
+    """The bridge and the five limbs' impedance nodes (the robot), and the whole-body IK if `ik`. The limbs run in
+    one process (coman_impedance.host: a fraction of the CPU, and one wake-up per step instead of five), or with
+    `limb_processes` one process each (a limb can then be killed alone)."""
     graph.add_sim_bridge({"mode": mode, **(bridge_params or {})})
-    for limb in LIMBS:
-        graph.add_impedance(limb)
+    if limb_processes:
+        for limb in LIMBS:
+            graph.add_impedance(limb)
+    else:
+        graph.add_limbs(LIMBS)
     if ik:
         graph.add_wbc(ik_params)
 

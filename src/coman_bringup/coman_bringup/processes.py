@@ -10,11 +10,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from coman_bringup.env import config_file, graph_env
+from coman_description import LIMBS
 
 # executable name -> module run with `python -m` (the same entry points as the console scripts)
 EXECUTABLES = {
     "sim_bridge_node": "coman_sim_bridge.sim_bridge_node",
     "impedance_node": "coman_impedance.impedance_node",
+    "impedance_limbs": "coman_impedance.host",
     "cartesian_stiffness_node": "coman_impedance.cartesian_stiffness_node",
     "wbc_node": "coman_wbc.wbc_node",
     "teleop_node": "coman_bringup.teleop_node",
@@ -22,8 +24,9 @@ EXECUTABLES = {
 
 
 def node_argv(executable: str, params_files=(), params: dict | None = None, name: str | None = None,
-              namespace: str | None = None) -> list[str]:
-    argv = [sys.executable, "-m", EXECUTABLES[executable], "--ros-args"]
+              namespace: str | None = None, args=()) -> list[str]:
+    """The command line of `executable` (`args`: its own arguments, before --ros-args)."""
+    argv = [sys.executable, "-m", EXECUTABLES[executable], *args, "--ros-args"]
     if namespace:
         argv += ["-r", f"__ns:={namespace}"]
     if name:
@@ -93,11 +96,15 @@ class Graph:
         self.run_dir = Path(run_dir)
         self.env = graph_env(domain_id, self.run_dir / "ros_logs", profile=profile)
         self.nodes: dict[str, NodeProcess] = {}
+        self.limb_process: dict[str, str] = {}  # limb -> the name of the process that hosts it
+
 
     def add(self, name: str, executable: str, params_files=(), params=None, namespace=None,
-            node_name=None) -> NodeProcess:
-        """Start `executable` as process `name` (node name `node_name` or `name`, in `namespace`)."""
-        argv = node_argv(executable, params_files, params, name=node_name or name, namespace=namespace)
+            node_name=None, args=()) -> NodeProcess:
+        """Start `executable` as process `name` (node name `node_name` or `name`, in `namespace`; `node_name`
+        False: the executable names its nodes)."""
+        argv = node_argv(executable, params_files, params, name=None if node_name is False else node_name or name,
+                         namespace=namespace, args=args)
         node = NodeProcess(name, argv, self.env, self.run_dir / "logs" / f"{name}.log")
         self.nodes[name] = node
         return node.start()
@@ -106,14 +113,37 @@ class Graph:
         return self.add("sim_bridge", "sim_bridge_node", params_files, params)
 
     def add_impedance(self, limb: str, params=None, params_files=("impedance.yaml",)) -> NodeProcess:
+        """`limb` in a process of its own (impedance_node), named impedance_<limb>."""
+        self.limb_process[limb] = f"impedance_{limb}"
         return self.add(f"impedance_{limb}", "impedance_node", params_files, {"limb": limb, **(params or {})},
                         namespace="/impedance", node_name=limb)
+
+    def add_limbs(self, limbs=LIMBS, params_files=("impedance.yaml",)) -> NodeProcess:
+        """`limbs` in one process (impedance_limbs, coman_impedance.host), named impedance_limbs."""
+        for limb in limbs:
+            self.limb_process[limb] = "impedance_limbs"
+        return self.add("impedance_limbs", "impedance_limbs", params_files, namespace="/impedance", node_name=False,
+                        args=tuple(limbs))
 
     def add_cartesian_stiffness(self, params=None) -> NodeProcess:
         return self.add("cartesian_stiffness", "cartesian_stiffness_node", (), params)
 
     def add_wbc(self, params=None, params_files=("wbc.yaml",)) -> NodeProcess:
         return self.add("wbc", "wbc_node", params_files, params)
+
+    def process_of(self, name: str) -> str:
+        """The process that runs `name`: a limb's host process (its own or the one of all the limbs), or the
+        process `name` itself."""
+        return self.limb_process.get(name, name)
+
+    def log_lines(self, name: str, text: str, logger: str | None = None) -> int:
+        """Lines of the log of `name`'s process that contain `text` (and, if `logger` is given, were logged by
+        that logger, e.g. impedance.waist: one process may host several nodes)."""
+        path = self.nodes[self.process_of(name)].log_path
+        if not path.exists():
+            return 0
+        tag = f"[{logger}]" if logger else ""
+        return sum(text in line and tag in line for line in path.read_text(errors="replace").splitlines())
 
     def restart(self, name: str) -> NodeProcess:
         old = self.nodes[name]

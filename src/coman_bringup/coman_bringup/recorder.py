@@ -21,14 +21,11 @@ from std_msgs.msg import Float64MultiArray
 from coman_bringup.background import BackgroundNode
 from coman_description import LIMBS, load_description
 from coman_ros.cdr import CdrError, JointStateDecoder, decode_odometry, decode_wrench_stamped
+from coman_ros.stamp import header_seconds
 
 
 IK_TASK_TOPICS = ("l_wrist", "r_wrist", "l_sole", "r_sole", "com")  # /cartesian/<task>/... of wbc_node
 DIAGNOSTIC_KEYS = ("ticks", "failures", "tick_p50_us", "tick_p99_us", "model_us", "qp_us")
-
-
-def stamp_s(msg) -> float:
-    return msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
 
 
 class Recorder(BackgroundNode):
@@ -98,31 +95,31 @@ class Recorder(BackgroundNode):
             self.series.setdefault(key, []).append(row)
 
     def _on_joint_states(self, msg):
-        t = stamp_s(msg)
+        t = header_seconds(msg)
         self.latest_joint_stamp = t
         n = self.desc.n_joints
         if len(msg.position) == n and len(msg.velocity) == n and len(msg.effort) == n:  # rows of one width
             self._append("joint_states", np.concatenate(([t], msg.position, msg.velocity, msg.effort)))
 
     def _on_odom(self, msg):
-        self._append("odom", np.concatenate(([stamp_s(msg)], msg.position, msg.orientation)))  # x y z, qx qy qz qw
+        self._append("odom", np.concatenate(([header_seconds(msg)], msg.position, msg.orientation)))  # x y z, qx qy qz qw
 
     def _on_ft(self, key, msg):
-        self._append(f"ft_{key}", np.concatenate(([stamp_s(msg)], msg.force, msg.torque)))
+        self._append(f"ft_{key}", np.concatenate(([header_seconds(msg)], msg.force, msg.torque)))
 
     def _on_limb(self, limb, msg):
-        self._append(f"limb_{limb}", np.concatenate(([stamp_s(msg)], msg.position, msg.effort)))
+        self._append(f"limb_{limb}", np.concatenate(([header_seconds(msg)], msg.position, msg.effort)))
 
     def _on_solution(self, msg):
         self.latest["solution"] = msg
         if len(msg.position) == self.desc.n_joints:
             with self._lock:
                 self.solution_arrivals.append(time.monotonic())
-            self._append("solution", np.concatenate(([stamp_s(msg)], msg.position)))
+            self._append("solution", np.concatenate(([header_seconds(msg)], msg.position)))
 
     def _on_com(self, msg: PointStamped):
         p = msg.point
-        self._append("com_position", np.array([stamp_s(msg), p.x, p.y, p.z]))
+        self._append("com_position", np.array([header_seconds(msg), p.x, p.y, p.z]))
 
     def _on_error(self, task, msg: Float64MultiArray):
         self._append(f"error_{task}", np.concatenate(([self.latest_joint_stamp], msg.data)))
@@ -130,7 +127,7 @@ class Recorder(BackgroundNode):
     def _on_reference(self, task, msg: PoseStamped):
         self.latest[f"reference_{task}"] = msg
         p, o = msg.pose.position, msg.pose.orientation
-        self._append(f"reference_{task}", np.array([stamp_s(msg), p.x, p.y, p.z, o.x, o.y, o.z, o.w]))
+        self._append(f"reference_{task}", np.array([header_seconds(msg), p.x, p.y, p.z, o.x, o.y, o.z, o.w]))
 
     def _on_diagnostics(self, msg: DiagnosticArray):
         for status in msg.status:
@@ -140,7 +137,7 @@ class Recorder(BackgroundNode):
                     row = [float(values[k]) for k in DIAGNOSTIC_KEYS]
                 except (KeyError, ValueError):
                     return
-                self._append("diagnostics", np.array([stamp_s(msg)] + row))
+                self._append("diagnostics", np.array([header_seconds(msg)] + row))
 
     def keys(self) -> list[str]:
         with self._lock:

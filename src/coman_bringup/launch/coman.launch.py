@@ -1,4 +1,5 @@
 """ros2 launch coman_bringup coman.launch.py [mode:=paced|realtime|lockstep] [ik:=true|false]
+                                            [limb_processes:=false|true]
 
 For machines with a ROS 2 Jazzy install (launch_ros is not on PyPI; on pip-only machines use `coman up`,
 which starts the same processes with the same parameters). The nodes' environment (localhost discovery, Fast DDS
@@ -7,7 +8,7 @@ coman_bringup.env.graph_settings, the function `coman up` uses too; the paramete
 """
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, SetEnvironmentVariable
-from launch.conditions import IfCondition
+from launch.conditions import IfCondition, UnlessCondition
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
@@ -20,13 +21,22 @@ def generate_launch_description():
     actions = [
         DeclareLaunchArgument("mode", default_value="paced", description="paced|realtime|lockstep"),
         DeclareLaunchArgument("ik", default_value="true", description="start the whole-body IK"),
+        DeclareLaunchArgument("limb_processes", default_value="false",
+                              description="one process per limb instead of the five limbs' nodes in one process"),
     ]
     actions += [SetEnvironmentVariable(name, value) for name, value in graph_settings().items()]
     actions.append(Node(package="coman_sim_bridge", executable="sim_bridge_node", name="sim_bridge", output="screen",
                         parameters=[str(config_file("sim_bridge.yaml")), {"mode": mode}]))
+    per_limb = LaunchConfiguration("limb_processes")
+    # the five limbs' nodes (/impedance/<limb>) in one process, which names them itself (coman_impedance.host) ...
+    actions.append(Node(package="coman_impedance", executable="impedance_limbs", namespace="impedance",
+                        output="screen", parameters=[str(config_file("impedance.yaml"))], arguments=list(LIMBS),
+                        condition=UnlessCondition(per_limb)))
+    # ... or one process each
     for limb in LIMBS:
         actions.append(Node(package="coman_impedance", executable="impedance_node", namespace="impedance", name=limb,
-                            output="screen", parameters=[str(config_file("impedance.yaml")), {"limb": limb}]))
+                            output="screen", parameters=[str(config_file("impedance.yaml")), {"limb": limb}],
+                            condition=IfCondition(per_limb)))
     actions.append(Node(package="coman_wbc", executable="wbc_node", name="wbc", output="screen",
                         parameters=[str(config_file("wbc.yaml"))], condition=IfCondition(LaunchConfiguration("ik"))))
     return LaunchDescription(actions)

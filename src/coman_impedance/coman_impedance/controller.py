@@ -140,14 +140,14 @@ class LimbImpedance:
                 np.take(tau_applied_robot, self._index, out=self._tau_at_start)
                 np.nan_to_num(self._tau_at_start, copy=False, nan=0.0)
                 np.clip(self._tau_at_start, self._lowest, self._effort_limit, out=self._tau_at_start)
-        np.take(q_robot, self._index, out=self.q)
-        np.take(qdot_robot, self._index, out=self.qdot)
+        q_robot.take(self._index, out=self.q)  # (the method: np.take's wrapper costs twice as much per call)
+        qdot_robot.take(self._index, out=self.qdot)
         self.setpoint.start_from_measured(self.q)
         self.setpoint.update_time(now)
         self.gain_ramp.update(now)
         if self.gravity_compensation:
             stance = self.stance.stance_feet if self.uses_contacts else NO_CONTACT
-            np.take(self.gravity.compute(q_robot, stance), self._index, out=self.tau_gravity)
+            self.gravity.compute(q_robot, stance).take(self._index, out=self.tau_gravity)
         else:
             self.tau_gravity[:] = 0.0
         tau = self.law.compute(self.q, self.qdot, self.setpoint.q_desired, self.setpoint.qdot_desired,
@@ -158,6 +158,7 @@ class LimbImpedance:
             np.multiply(tau, s, out=self._tau)
             self._tau += (1.0 - s) * self._tau_at_start
             # the law's saturation: both ends are within the limits, the rounding of the blend need not be
-            np.clip(self._tau, self._lowest, self._effort_limit, out=self._tau)
+            np.minimum(self._tau, self._effort_limit, out=self._tau)
+            np.maximum(self._tau, self._lowest, out=self._tau)
             return self._tau
         return tau

@@ -40,6 +40,10 @@ class ContactConsistentGravity:
     `set_base_orientation` takes an IMU sample; `compute` fills `tau_gravity` (29, project order) and
     `contact_wrenches` (2 x 6, rows in FEET order: the wrench [force, moment] the ground exerts on each foot at
     its sole centre, world axes; zero for a swing foot).
+
+    One instance may serve several limbs of one process (coman_impedance.host): a `compute` with the same joint
+    positions, stance and orientation as the one before returns its result without computing it again, so the
+    two legs of a process pay for one contact distribution per tick.
     """
 
     def __init__(self, moment_length: float = DEFAULT_MOMENT_LENGTH):
@@ -62,6 +66,8 @@ class ContactConsistentGravity:
         self.tau_gravity = np.zeros(len(self.joint_names))
         self.contact_wrenches = np.zeros((len(FEET), 6))
         self.total_weight = pin.computeTotalMass(self.model) * float(np.linalg.norm(self.model.gravity.linear))
+        self._last_q = b""  # the inputs of the last compute (its joint positions' bytes; none yet)
+        self._last_stance: tuple | None = None
 
     def _add_sole_centre_frame(self, foot: str) -> int:
         sole_id = self.model.getFrameId(SOLE_FRAMES[foot])
@@ -82,7 +88,9 @@ class ContactConsistentGravity:
         if not math.isfinite(norm) or abs(norm - 1.0) > 0.01:
             return f"IMU orientation is not a unit quaternion (norm {norm:.3g})"
         waist = quat_multiply((x / norm, y / norm, z / norm, w / norm), self._waist_in_imu)
-        self._q[3:7] = waist
+        if tuple(self._q[3:7]) != waist:
+            self._q[3:7] = waist
+            self._last_stance = None  # the last result is not this orientation's
         return None
 
     @property
@@ -93,6 +101,10 @@ class ContactConsistentGravity:
     def compute(self, q_joints: np.ndarray, stance: tuple[bool, bool]) -> np.ndarray:
         """Gravity torques for joint positions `q_joints` (29, project order) with the feet in `stance`
         (left, right). Returns `tau_gravity` (overwritten by the next call)."""
+        stance = tuple(stance)
+        q_bytes = q_joints.tobytes()  # (comparing bytes: ~10x cheaper here than np.array_equal)
+        if stance == self._last_stance and q_bytes == self._last_q:
+            return self.tau_gravity
         model, data = self.model, self.data
         self._q[self._idx_q] = q_joints
         g = pin.computeGeneralizedGravity(model, data, self._q)
@@ -107,6 +119,8 @@ class ContactConsistentGravity:
             self._distribute(g[:6], feet)
             g = g - jacobian.T @ self.contact_wrenches.reshape(-1)
         self.tau_gravity[:] = g[self._idx_v]
+        self._last_q = q_bytes
+        self._last_stance = stance
         return self.tau_gravity
 
     def _distribute(self, g_base: np.ndarray, feet: list[int]) -> None:

@@ -1,22 +1,23 @@
 """impedance_node: the joint impedance of one limb (parameter `limb`), answering every /joint_states.
 
-Thin adapter around `coman_impedance.controller.LimbImpedance`: parameters in, messages to numpy and back.
-Topics and QoS are those of docs/interfaces.md; the command answering a joint state carries its stamp (the
-bridge's lockstep and paced protocols match on it). The control-rate topics are read and written as serialized
-bytes (coman_ros.cdr, coman_ros.loop): /joint_states drives the loop, the others are sampled at its tick.
+Thin adapter around `coman_impedance.controller.LimbImpedance`: parameters in, decoded messages to numpy, the
+command out. Topics and QoS are those of docs/interfaces.md; the command answering a joint state carries its
+stamp (the bridge's lockstep and paced protocols match on it). The process's loop and inputs are
+coman_impedance.host's (one limb per process here, several with `impedance_limbs`): the control-rate topics are
+read and written as serialized bytes (coman_ros.cdr, coman_ros.loop), /joint_states drives the loop, the others
+are sampled at its tick.
 """
 from __future__ import annotations
 
 import time
 
 import numpy as np
-from geometry_msgs.msg import WrenchStamped
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
 from rclpy.exceptions import ParameterUninitializedException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-from sensor_msgs.msg import Imu, JointState
+from sensor_msgs.msg import JointState
 
 from coman_description.robot import LIMBS, load_description
 from coman_impedance.controller import LimbImpedance
@@ -25,26 +26,26 @@ from coman_impedance.gravity import FEET
 from coman_impedance.profiles import NOMINAL, load_profiles
 from coman_impedance.setpoint import SetpointHold
 from coman_impedance.stance import FOOT_FT_SENSORS
-from coman_ros.cdr import CdrError, JointStateDecoder, JointStateEncoder, decode_imu, decode_wrench_stamped
-from coman_ros.joint_state import JointStateReader
-from coman_ros.loop import run_on_input
+from coman_ros.cdr import JointStateEncoder
 from coman_ros.params import check_choice, declare
 from coman_ros.robot_clock import RobotClock
-from coman_ros.run import run_node
-from coman_ros.sampled import InputSampler
+from coman_ros.stamp import stamp_seconds
 from coman_ros.throttle import ThrottledLogger
 
 QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
 SENSOR_QOS = QoSProfile(depth=2, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
 
 
-def _stamp_s(stamp) -> float:
-    return stamp.sec + 1e-9 * stamp.nanosec
-
-
 class ImpedanceNode(Node):
-    def __init__(self):
-        super().__init__("impedance")
+    """One limb's node: its parameters, controller and command publisher. Its inputs come from the process's
+    ImpedanceHost (coman_impedance.host), which takes and validates them once for every limb it hosts."""
+
+    def __init__(self, name: str = "impedance", *, limb: str | None = None, namespace: str | None = None,
+                 gravity=None):
+        """`limb`: given by the host of several limbs (else the parameter `limb`); `gravity`: a
+        ContactConsistentGravity shared with other limbs of the process (else its own)."""
+        super().__init__(name, namespace=namespace,
+                         parameter_overrides=None if limb is None else [Parameter("limb", value=limb)])
         self._warn = ThrottledLogger(self.get_logger())
         limb = declare(self, "limb", "", "the limb this node controls", choices=LIMBS, read_only=True)
         if check_choice(self.get_parameter("limb"), LIMBS):
@@ -92,7 +93,7 @@ class ImpedanceNode(Node):
                                         gravity_compensation=gravity_compensation,
                                         contact_force_threshold=threshold, contact_force_hysteresis=hysteresis,
                                         setpoint_timeout_s=timeout, startup_ramp_s=ramp, gain_ramp_s=gain_ramp,
-                                        solution_blend_s=blend)
+                                        solution_blend_s=blend, gravity=gravity)
         self.add_pre_set_parameters_callback(self._expand_profile)
         self.add_on_set_parameters_callback(self._check_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
@@ -101,26 +102,11 @@ class ImpedanceNode(Node):
             if not result.successful:
                 raise SystemExit(f"gain_profile {profile}: {result.reason}")
 
-        self._joint_states = JointStateReader(desc.joint_names, fields=("position", "velocity", "effort"))
         self._command = JointStateEncoder(joints)
         self._setpoint_state = self.controller.setpoint.state
         self._robot_clock = RobotClock()
         self.create_timer(0.25, self._check_silence)
         self._publisher = self.create_publisher(JointState, f"/impedance/{limb}/command", QOS)
-        # /joint_states drives the loop (coman_ros.loop); everything else is sampled by the control tick: no
-        # callback per message, so a flood of any of them costs one take per tick (coman_ros.sampled).
-        # The sensors keep two samples, read in order: the bridge publishes them every step, so with one a sample
-        # from anyone else (a bad one, which must be refused and logged) would mostly be replaced before the tick.
-        self._sampler = InputSampler(self)
-        self.joint_states_input = self._sampler.subscribe(JointState, "/joint_states", QOS, raw=True)
-        self._joint_states_decoder = JointStateDecoder()
-        self._solution_input = self._sampler.subscribe(JointState, "/cartesian/solution", QOS, raw=True)
-        self._solution_decoder = JointStateDecoder()
-        self._imu_input = self._sampler.subscribe(Imu, "/imu/data", SENSOR_QOS, raw=True)
-        # only the legs' gravity torques depend on which feet carry the robot
-        self._foot_inputs = [self._sampler.subscribe(WrenchStamped, f"/ft/{FOOT_FT_SENSORS[name]}", SENSOR_QOS,
-                                                     raw=True)
-                             for name in FEET] if self.controller.uses_contacts else []
         self.get_logger().info(
             f"{limb}: joint impedance on {', '.join(joints)}; gravity compensation "
             f"{'on' if gravity_compensation else 'off'}; publishing /impedance/{limb}/command")
@@ -229,38 +215,12 @@ class ImpedanceNode(Node):
             controller.stance.set_threshold(self.get_parameter("contact_force_threshold").value,
                                             self.get_parameter("contact_force_hysteresis").value)
 
-    def close(self) -> None:
-        self._sampler.destroy()
-
-    def _take_inputs(self, step_stamp_ns: int | None) -> None:
-        """The sampled inputs since the last tick (the newest solution; the sensors' samples in order), in the
-        order the controller needs them. A sensor's queue is read up to its sample of the step `step_stamp_ns`
-        (the joint state's: the bridge publishes a step's sensors before its joint state, and nothing newer can be
-        there yet), so the usual tick costs one take per sensor, not one more to find its queue empty."""
-        data = self._solution_input.take()  # (depth 1: the newest)
-        if data is not None:
-            self._on_solution(data)
-        _take_up_to(self._imu_input, self._on_imu, step_stamp_ns)
-        for foot, sampled in enumerate(self._foot_inputs):
-            _take_up_to(sampled, lambda d, foot=foot: self._on_foot_wrench(foot, d), step_stamp_ns)
-
-    def on_joint_state_bytes(self, data: bytes) -> None:
-        """One /joint_states (serialized): the sampled inputs, then the law, then the command."""
-        try:
-            msg = self._joint_states_decoder.decode(data)
-        except CdrError as err:
-            self._take_inputs(None)
-            self._warn.warn("joint_states", f"/joint_states rejected: malformed ({err}); no command for this one")
-            return
-        self._take_inputs(msg.stamp_ns)
-        reason = self._joint_states.read(msg)
-        if reason:
-            self._warn.warn("joint_states", f"/joint_states rejected: {reason}; no command for this one")
-            return
+    def step(self, msg, values: dict) -> None:
+        """One validated /joint_states (`msg` its decoded view, `values` its position/velocity/effort in the
+        robot's joint order): the law, then the command, stamped like the joint state."""
         stamp = msg.header.stamp
-        values = self._joint_states.values
         controller = self.controller
-        now = stamp.sec + 1e-9 * stamp.nanosec
+        now = stamp_seconds(stamp)
         self._observe_clock(now)
         tau = controller.step(values["position"], values["velocity"], now, values["effort"])
         if not np.isfinite(tau).all():  # cannot happen with validated inputs; a NaN must never reach a motor
@@ -303,55 +263,32 @@ class ImpedanceNode(Node):
         }
         self.get_logger().info(messages[state])
 
-    def _on_solution(self, data: bytes) -> None:
-        try:
-            msg = self._solution_decoder.decode(data)
-        except CdrError as err:
-            self._warn.warn("solution", f"/cartesian/solution rejected: malformed ({err}); keeping the last setpoint")
-            return
-        reason = self.controller.offer_solution(msg.name, msg.position, msg.velocity, _stamp_s(msg.header.stamp))
+    def take_solution(self, msg) -> None:
+        """A decoded /cartesian/solution."""
+        reason = self.controller.offer_solution(msg.name, msg.position, msg.velocity, stamp_seconds(msg.header.stamp))
         if reason:
             self._warn.warn("solution", f"/cartesian/solution rejected: {reason}; keeping the last setpoint")
         elif self.controller.setpoint.state != self._setpoint_state:
             self._log_setpoint_change(self.controller.setpoint.state)
 
-    def _on_imu(self, data: bytes) -> int | None:
-        """An IMU sample; its stamp [ns] (None if malformed)."""
-        try:
-            msg = decode_imu(data)
-        except CdrError as err:
-            self._warn.warn("imu", f"/imu/data rejected: malformed ({err}); keeping the last orientation")
-            return None
-        reason = self.controller.set_base_orientation(msg.orientation, _stamp_s(msg.header.stamp))  # x y z w
+    def take_imu(self, msg) -> None:
+        """A decoded /imu/data sample."""
+        reason = self.controller.set_base_orientation(msg.orientation, stamp_seconds(msg.header.stamp))  # x y z w
         if reason:
             self._warn.warn("imu", f"/imu/data rejected: {reason}; keeping the last orientation")
-        return msg.stamp_ns
 
-    def _on_foot_wrench(self, foot: int, data: bytes) -> int | None:
-        """A foot F/T sample; its stamp [ns] (None if malformed)."""
-        try:
-            msg = decode_wrench_stamped(data)
-        except CdrError as err:
-            self._warn.warn(f"ft{foot}", f"/ft/{FOOT_FT_SENSORS[FEET[foot]]} rejected: malformed ({err})")
-            return None
-        reason = self.controller.set_foot_force(foot, float(msg.force[2]), _stamp_s(msg.header.stamp))
+    def take_foot_wrench(self, foot: int, msg) -> None:
+        """A decoded sample of foot `foot`'s ankle F/T (legs only)."""
+        reason = self.controller.set_foot_force(foot, float(msg.force[2]), stamp_seconds(msg.header.stamp))
         if reason:
             self._warn.warn(f"ft{foot}", f"/ft/{FOOT_FT_SENSORS[FEET[foot]]} rejected: {reason}")
-        return msg.stamp_ns
-
-
-def _take_up_to(sampled, handle, stamp_ns: int | None) -> None:
-    """`handle(data)` (which returns the sample's stamp) for each queued sample, oldest first, until the one stamped
-    `stamp_ns` or an empty queue; at most the queue's depth."""
-    for _ in range(SENSOR_QOS.depth):
-        data = sampled.take()
-        if data is None or handle(data) == stamp_ns:
-            return
 
 
 def main(args=None) -> int:
-    return run_node(ImpedanceNode, args, loop=lambda node, executor, stop: run_on_input(
-        node, executor, stop, node.joint_states_input, node.on_joint_state_bytes))
+    """impedance_node: one limb (parameter `limb`) in its own process."""
+    from coman_impedance.host import run_single
+
+    return run_single(args)
 
 
 if __name__ == "__main__":

@@ -31,5 +31,7 @@ class ImpedanceLaw:
         error *= self.damping
         tau += error
         tau += tau_gravity
-        np.clip(tau, self._lowest, self.effort_limit, out=tau)
+        # saturation as two ufuncs: np.clip's wrapper costs ~4x as much per call here (measured)
+        np.minimum(tau, self.effort_limit, out=tau)
+        np.maximum(tau, self._lowest, out=tau)
         return tau

@@ -76,14 +76,18 @@ def run_node(factory: Callable[[], "rclpy.node.Node"], args=None,
              loop: Callable[["rclpy.node.Node", object, StopRequest], None] | None = None) -> NoReturn:
     """Create the node, run `loop(node, executor, stop)` (default: spin_until_stopped) until a stop signal, tear
     down in order and end the process with status 0 (an exception still ends it with its traceback and status
-    1, through the interpreter's normal exit)."""
+    1, through the interpreter's normal exit).
+
+    `factory` may also return a host of several nodes (an object with `nodes`, `context` and `close()`, e.g.
+    coman_impedance.host.ImpedanceHost): one executor serves them all, and they are destroyed together."""
     stop = StopRequest().install()
     rclpy.init(args=sys.argv if args is None else args, signal_handler_options=SignalHandlerOptions.NO)
     node = executor = None
     try:
         node = factory()
         executor = make_executor()
-        executor.add_node(node)
+        for member in getattr(node, "nodes", (node,)):
+            executor.add_node(member)
         gc.collect()
         gc.freeze()  # start-up objects never need collecting again: shorter GC pauses in the loop
         (loop or spin_until_stopped)(node, executor, stop)
@@ -104,7 +108,8 @@ def run_node(factory: Callable[[], "rclpy.node.Node"], args=None,
         if executor is not None:
             executor.shutdown()
         if node is not None:
-            node.destroy_node()
+            for member in getattr(node, "nodes", (node,)):
+                member.destroy_node()
         rclpy.try_shutdown()
     sys.stdout.flush()
     sys.stderr.flush()

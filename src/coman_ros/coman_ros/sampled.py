@@ -56,8 +56,9 @@ class SampledInput:
 class InputSampler:
     """The sampled inputs of one node (see the module's docstring)."""
 
-    def __init__(self, owner: Node):
-        name, namespace = f"{owner.get_name()}_sampled", owner.get_namespace()
+    def __init__(self, owner: Node, name: str | None = None):
+        """The helper node is `name` (default `<owner's name>_sampled`) in the owner's namespace."""
+        name, namespace = name or f"{owner.get_name()}_sampled", owner.get_namespace()
         self._node = Node(name, namespace=namespace, context=owner.context,
                           cli_args=["--ros-args", "-r", f"__node:={name}", "-r", f"__ns:={namespace}"],
                           start_parameter_services=False, enable_rosout=False)

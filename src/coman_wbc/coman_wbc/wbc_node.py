@@ -37,6 +37,7 @@ from coman_ros.params import check_choice, declare
 from coman_ros.robot_clock import RobotClock
 from coman_ros.run import run_node
 from coman_ros.sampled import InputSampler
+from coman_ros.stamp import header_seconds
 from coman_ros.throttle import ThrottledLogger
 from coman_wbc.base_estimation import BaseEstimator
 from coman_wbc.ik import WholeBodyIK
@@ -68,10 +69,6 @@ REFERENCE_QUEUE = 8
 # Between ticks the loop sleeps until this long (wall) before the next tick is due on the robot's clock, then
 # takes the newest /joint_states: the IK wakes about once per tick instead of once per joint state.
 HOLD_OFF_MARGIN_S = 0.0015
-
-
-def _stamp_s(stamp) -> float:
-    return stamp.sec + 1e-9 * stamp.nanosec
 
 
 def _pose_msg(msg: PoseStamped, pose: pin.SE3) -> None:
@@ -326,7 +323,7 @@ class WbcNode(Node):
         self._on_joint_states(msg)
 
     def _on_joint_states(self, msg):
-        stamp, wall = _stamp_s(msg.header.stamp), time.monotonic()
+        stamp, wall = header_seconds(msg), time.monotonic()
         if self.robot_clock.is_restart(stamp, wall):
             self.clock_wall = None  # a new robot session (its clock starts again): the IK's clock follows it
         reason = self._check_clock(stamp, wall)

@@ -1,0 +1,217 @@
+"""The process of one or more impedance nodes: one loop takes /joint_states and the sampled inputs once, checks
+them once, and steps every limb it hosts on them.
+
+`impedance_node` hosts one limb (parameter `limb`); `impedance_limbs [LIMB ...]` hosts several (all five by
+default), each still its own ROS node `/impedance/<limb>` with its own parameters, services and command topic.
+
+Why several limbs in one process (the default of `coman up`, the launch file and the `coman` commands): per
+process and tick, the wake-up and the takes, decoding and checks of /joint_states, the solution, the IMU and two
+F/T samples cost more CPU than the law itself (docs/benchmarks.md: a limb process spent ~1.2 ms per tick, of
+which ~0.45 ms is its Python law), five processes pay them five times, and in lockstep the bridge waits for five
+wake-ups in a row on two cores. In one process they are paid once, and the legs share one contact-consistent
+gravity computation (so do the arms and the waist, whose torques need no contact distribution).
+
+The price is a shared fate. A Python exception in one limb's code is contained: logged with its traceback, that
+limb stops commanding (the bridge's watchdog damps it, as for a dead process) and the others go on. A kill -9
+or a crash of the process stops every limb it hosts. One process per limb (`impedance_node`, `coman up
+--limb-processes`) keeps the limbs isolated from each other; the tests and fault runs that kill one limb use it.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import traceback
+
+import rclpy
+from geometry_msgs.msg import WrenchStamped
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.utilities import remove_ros_args
+from sensor_msgs.msg import Imu, JointState
+
+from coman_description.robot import LIMBS, load_description
+from coman_impedance.controller import LEGS
+from coman_impedance.gravity import FEET, ContactConsistentGravity
+from coman_impedance.impedance_node import QOS, SENSOR_QOS, ImpedanceNode
+from coman_impedance.stance import FOOT_FT_SENSORS
+from coman_ros.cdr import CdrError, JointStateDecoder, decode_imu, decode_wrench_stamped
+from coman_ros.joint_state import JointStateReader
+from coman_ros.loop import run_on_input
+from coman_ros.run import run_node
+from coman_ros.sampled import InputSampler
+from coman_ros.throttle import ThrottledLogger
+
+NAMESPACE = "/impedance"
+GROUP_SAMPLER = "limbs_sampled"  # the helper node of a process of several limbs (one limb: <limb>_sampled)
+
+
+class ImpedanceHost:
+    """The loop's side of the impedance nodes of one process: the inputs, taken and checked once for all."""
+
+    def __init__(self, nodes: list[ImpedanceNode]):
+        self.nodes = list(nodes)
+        names = [node.get_fully_qualified_name() for node in self.nodes]
+        if len(set(names)) != len(names):
+            raise SystemExit(f"two hosted limbs have the same node name ({', '.join(names)}): a process of several "
+                             "limbs names each node after its limb, so give it no -r __node:= remap")
+        first = self.nodes[0]
+        self.context = first.context
+        self._isolated = len(self.nodes) > 1  # one limb's exception must not stop the others
+        self._logger = first.get_logger() if not self._isolated else rclpy.logging.get_logger("impedance.limbs")
+        self._warn = ThrottledLogger(self._logger)
+        # tuples, replaced (not changed) when a limb fails: a tick's loop goes on over the one it started with
+        self._live = tuple(self.nodes)
+        self._legs = tuple(node for node in self.nodes if node.controller.uses_contacts)
+        desc = load_description()
+        self._joint_states = JointStateReader(desc.joint_names, fields=("position", "velocity", "effort"))
+        self._joint_states_decoder = JointStateDecoder()
+        self._solution_decoder = JointStateDecoder()
+        # /joint_states drives the loop (coman_ros.loop); everything else is sampled by the control tick: no
+        # callback per message, so a flood of any of them costs one take per tick (coman_ros.sampled).
+        # The sensors keep two samples, read in order: the bridge publishes them every step, so with one a sample
+        # from anyone else (a bad one, which must be refused and logged) would mostly be replaced before the tick.
+        self._sampler = InputSampler(first, name=GROUP_SAMPLER if self._isolated else None)
+        self.joint_states_input = self._sampler.subscribe(JointState, "/joint_states", QOS, raw=True)
+        self._solution_input = self._sampler.subscribe(JointState, "/cartesian/solution", QOS, raw=True)
+        self._imu_input = self._sampler.subscribe(Imu, "/imu/data", SENSOR_QOS, raw=True)
+        # only the legs' gravity torques depend on which feet carry the robot
+        self._foot_inputs = [self._sampler.subscribe(WrenchStamped, f"/ft/{FOOT_FT_SENSORS[name]}", SENSOR_QOS,
+                                                     raw=True) for name in FEET] if self._legs else []
+        if self._isolated:
+            self._logger.info(f"one process for {', '.join(node.controller.limb for node in self.nodes)}")
+
+    def close(self) -> None:
+        self._sampler.destroy()
+
+    def on_joint_state_bytes(self, data: bytes) -> None:
+        """One /joint_states (serialized): the sampled inputs, then every live limb's law and command."""
+        try:
+            msg = self._joint_states_decoder.decode(data)
+        except CdrError as err:
+            self._take_inputs(None)
+            self._warn.warn("joint_states", f"/joint_states rejected: malformed ({err}); no command for this one")
+            return
+        self._take_inputs(msg.stamp_ns)
+        reason = self._joint_states.read(msg)
+        if reason:
+            self._warn.warn("joint_states", f"/joint_states rejected: {reason}; no command for this one")
+            return
+        values = self._joint_states.values
+        if not self._isolated:
+            self.nodes[0].step(msg, values)
+            return
+        for node in self._live:
+            try:
+                node.step(msg, values)
+            except Exception:  # noqa: BLE001 - contained on purpose, see the module's docstring
+                self._fail(node)
+
+    def _fail(self, node: ImpedanceNode) -> None:
+        """`node`'s code raised: log it, stop stepping and commanding it (the bridge's watchdog damps its limb)."""
+        self._live = tuple(n for n in self._live if n is not node)
+        self._legs = tuple(n for n in self._legs if n is not node)
+        node.get_logger().error(f"{node.controller.limb}: exception in its tick, the limb stops commanding (the "
+                                f"bridge's watchdog damps it; the process's other limbs go on):\n"
+                                f"{traceback.format_exc()}")
+
+    def _take_inputs(self, step_stamp_ns: int | None) -> None:
+        """The sampled inputs since the last tick (the newest solution; the sensors' samples in order), in the
+        order the controllers need them. A sensor's queue is read up to its sample of the step `step_stamp_ns`
+        (the joint state's: the bridge publishes a step's sensors before its joint state, and nothing newer can be
+        there yet), so the usual tick costs one take per sensor, not one more to find its queue empty."""
+        data = self._solution_input.take()  # (depth 1: the newest)
+        if data is not None:
+            self._on_solution(data)
+        _take_up_to(self._imu_input, self._on_imu, step_stamp_ns)
+        for foot, sampled in enumerate(self._foot_inputs):
+            _take_up_to(sampled, lambda d, foot=foot: self._on_foot_wrench(foot, d), step_stamp_ns)
+
+    def _each(self, nodes, call) -> None:
+        for node in nodes:
+            if not self._isolated:
+                call(node)
+                continue
+            try:
+                call(node)
+            except Exception:  # noqa: BLE001 - contained on purpose, see the module's docstring
+                self._fail(node)
+
+    def _on_solution(self, data: bytes) -> None:
+        try:
+            msg = self._solution_decoder.decode(data)
+        except CdrError as err:
+            self._warn.warn("solution", f"/cartesian/solution rejected: malformed ({err}); keeping the last setpoint")
+            return
+        self._each(self._live, lambda node: node.take_solution(msg))
+
+    def _on_imu(self, data: bytes) -> int | None:
+        """An IMU sample; its stamp [ns] (None if malformed)."""
+        try:
+            msg = decode_imu(data)
+        except CdrError as err:
+            self._warn.warn("imu", f"/imu/data rejected: malformed ({err}); keeping the last orientation")
+            return None
+        self._each(self._live, lambda node: node.take_imu(msg))
+        return msg.stamp_ns
+
+    def _on_foot_wrench(self, foot: int, data: bytes) -> int | None:
+        """A foot F/T sample; its stamp [ns] (None if malformed)."""
+        try:
+            msg = decode_wrench_stamped(data)
+        except CdrError as err:
+            self._warn.warn(f"ft{foot}", f"/ft/{FOOT_FT_SENSORS[FEET[foot]]} rejected: malformed ({err})")
+            return None
+        self._each(self._legs, lambda node: node.take_foot_wrench(foot, msg))
+        return msg.stamp_ns
+
+
+def _take_up_to(sampled, handle, stamp_ns: int | None) -> None:
+    """`handle(data)` (which returns the sample's stamp) for each queued sample, oldest first, until the one stamped
+    `stamp_ns` or an empty queue; at most the queue's depth."""
+    for _ in range(SENSOR_QOS.depth):
+        data = sampled.take()
+        if data is None or handle(data) == stamp_ns:
+            return
+
+
+def host_limbs(limbs) -> ImpedanceHost:
+    """The nodes /impedance/<limb> of `limbs` in this process (rclpy initialised): the legs share one gravity
+    model, the other limbs another (their torques need no contact distribution, so they share its result)."""
+    leg_gravity, other_gravity = ContactConsistentGravity(), ContactConsistentGravity()
+    return ImpedanceHost([ImpedanceNode(limb, limb=limb, namespace=NAMESPACE,
+                                        gravity=leg_gravity if limb in LEGS else other_gravity) for limb in limbs])
+
+
+def _run(factory, args) -> int:
+    return run_node(factory, args, loop=lambda host, executor, stop: run_on_input(
+        host, executor, stop, host.joint_states_input, host.on_joint_state_bytes))
+
+
+def run_single(args=None) -> int:
+    """impedance_node: one limb (parameter `limb`; node name and namespace from the command line)."""
+    return _run(lambda: ImpedanceHost([ImpedanceNode()]), args)
+
+
+def parse_limbs(argv) -> list[str]:
+    """The limbs named on an `impedance_limbs` command line (its arguments outside --ros-args; none: all)."""
+    parser = argparse.ArgumentParser(prog="impedance_limbs", description="The joint impedance of several limbs in "
+                                     "one process, each its own node /impedance/<limb>.")
+    parser.add_argument("limbs", nargs="*", metavar="LIMB",
+                        help=f"limbs to host, any of {', '.join(LIMBS)} (default: all)")
+    limbs = parser.parse_args(argv).limbs or list(LIMBS)
+    unknown = [limb for limb in limbs if limb not in LIMBS]
+    if unknown:
+        parser.error(f"unknown limb {unknown[0]!r}: the limbs are {', '.join(LIMBS)}")
+    if len(set(limbs)) != len(limbs):
+        parser.error(f"a limb is named twice: {' '.join(limbs)}")
+    return limbs
+
+
+def main(args=None) -> int:
+    """impedance_limbs [LIMB ...] --ros-args ...: several limbs in one process."""
+    argv = sys.argv if args is None else args
+    limbs = parse_limbs(remove_ros_args(argv)[1:])
+    return _run(lambda: host_limbs(limbs), argv)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,147 @@
+"""coman_impedance.host: the five limbs' nodes in one process give the same commands as five processes would, and
+one limb's failure stops only that limb.
+
+In-process (rclpy initialised in its own domain, no other process): the hosts are fed serialized messages
+directly, and each node's publisher is replaced by a list of the bytes it would have published.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import rclpy
+
+from coman_description import LIMBS, load_description
+from coman_impedance.gravity import ContactConsistentGravity
+from coman_impedance.host import GROUP_SAMPLER, ImpedanceHost, host_limbs, parse_limbs
+from coman_impedance.impedance_node import ImpedanceNode
+from coman_ros.cdr import ImuEncoder, JointStateDecoder, JointStateEncoder, WrenchStampedEncoder
+
+DESC = load_description()
+
+
+@pytest.fixture
+def ros(domain_id):
+    rclpy.init(args=["test", "--ros-args", "--params-file", str(_config("impedance.yaml"))], domain_id=domain_id)
+    yield
+    rclpy.try_shutdown()
+
+
+def _config(name):
+    from coman_bringup.env import config_file
+
+    return config_file(name)
+
+
+class _Sent:
+    """Stands in for a node's publisher: keeps what it would have published."""
+
+    def __init__(self):
+        self.data: list[bytes] = []
+
+    def publish(self, data) -> None:
+        self.data.append(bytes(data))
+
+
+def _capture(host: ImpedanceHost) -> dict[str, _Sent]:
+    sent = {}
+    for node in host.nodes:
+        sent[node.controller.limb] = node._publisher = _Sent()
+    return sent
+
+
+def _feed(host: ImpedanceHost, steps: int, q: np.ndarray) -> None:
+    """`steps` robot steps: an IMU sample (upright), both ankles loaded, then the joint state."""
+    js, imu, ft = JointStateEncoder(DESC.joint_names), ImuEncoder("imu_link"), WrenchStampedEncoder()
+    imu.orientation[:] = (0.0, 0.0, 0.0, 1.0)
+    ft.force[:] = (0.0, 0.0, 150.0)
+    for k in range(steps):
+        t_ns = 1_000_000 * (k + 1)
+        for enc in (js, imu, ft):
+            enc.set_stamp(t_ns)
+        js.position[:] = q + 1e-3 * np.sin(0.01 * k)  # moving a little, so each step's gravity is new
+        js.velocity[:] = 1e-3
+        host._on_imu(imu.data())
+        for foot in range(len(host._foot_inputs)):
+            host._on_foot_wrench(foot, ft.data())
+        host.on_joint_state_bytes(js.data())
+
+
+def _efforts(sent: _Sent) -> np.ndarray:
+    decoder = JointStateDecoder()
+    return np.array([decoder.decode(d).effort.copy() for d in sent.data])
+
+
+def test_five_limbs_in_one_process_command_what_five_processes_would(ros):
+    group = host_limbs(LIMBS)
+    singles = [ImpedanceHost([ImpedanceNode(f"alone_{limb}", limb=limb, namespace="/impedance_alone",
+                                            gravity=ContactConsistentGravity())]) for limb in LIMBS]
+    try:
+        assert [n.get_fully_qualified_name() for n in group.nodes] == [f"/impedance/{limb}" for limb in LIMBS]
+        assert group._sampler._node.get_name() == GROUP_SAMPLER
+        # the legs share one gravity model, the arms and the waist another
+        gravity = {node.controller.limb: node.controller.gravity for node in group.nodes}
+        assert gravity["left_leg"] is gravity["right_leg"] and gravity["waist"] is gravity["left_arm"]
+        assert gravity["left_leg"] is not gravity["waist"]
+        grouped = _capture(group)
+        alone = {}
+        for host in singles:
+            alone.update(_capture(host))
+        for host in (group, *singles):
+            _feed(host, 300, DESC.home)
+        for limb in LIMBS:
+            a, b = _efforts(grouped[limb]), _efforts(alone[limb])
+            assert len(a) == len(b) == 300, limb
+            # bit for bit: the shared gravity's result is the one each limb would compute alone
+            np.testing.assert_array_equal(a, b, err_msg=limb)
+            assert np.abs(a).max() > 0.1, limb  # torques, not zeros
+        # the legs' torques are the contact-consistent ones (both feet loaded), not the hanging robot's
+        legs = [n for n in group.nodes if n.controller.uses_contacts]
+        assert all(n.controller.stance.stance_feet == (True, True) for n in legs)
+    finally:
+        for host in (group, *singles):
+            host.close()
+            for node in host.nodes:
+                node.destroy_node()
+
+
+def test_a_limb_whose_code_raises_stops_alone_and_says_why(ros, capfd):
+    group = host_limbs(LIMBS)
+    try:
+        sent = _capture(group)
+        _feed(group, 5, DESC.home)
+        broken = next(n for n in group.nodes if n.controller.limb == "right_arm")
+
+        def raises(*_args):
+            raise RuntimeError("a bug in the right arm")
+
+        broken.step = raises
+        _feed(group, 5, DESC.home)
+        counts = {limb: len(s.data) for limb, s in sent.items()}
+        assert counts.pop("right_arm") == 5  # it stopped commanding: the bridge's watchdog damps it
+        assert all(n == 10 for n in counts.values()), counts  # the others went on
+        out = capfd.readouterr()
+        text = out.out + out.err
+        assert "right_arm: exception in its tick" in text and "a bug in the right arm" in text
+        assert text.count("exception in its tick") == 1  # logged once, then the limb is out of the loop
+    finally:
+        group.close()
+        for node in group.nodes:
+            node.destroy_node()
+
+
+def test_the_limbs_of_a_process_are_named_on_its_command_line():
+    assert parse_limbs([]) == list(LIMBS)
+    assert parse_limbs(["left_arm", "waist"]) == ["left_arm", "waist"]
+    for bad in (["left_wing"], ["waist", "waist"]):
+        with pytest.raises(SystemExit):
+            parse_limbs(bad)
+
+
+def test_two_hosted_limbs_of_one_name_are_refused(ros):
+    nodes = [ImpedanceNode("same", limb=limb, namespace="/impedance") for limb in ("left_arm", "right_arm")]
+    try:
+        with pytest.raises(SystemExit, match="same node name"):
+            ImpedanceHost(nodes)
+    finally:
+        for node in nodes:
+            node.destroy_node()
