@@ -21,7 +21,7 @@ import rosbags  # noqa: F401  (requirements.txt pins it: a missing one fails her
 
 from coman_bringup.bag import BagWriter, bag_info, read_messages
 from coman_bringup.report import frame_positions, ground_truth_series
-from coman_bringup.scenario import polygon_margin, support_geometry
+from coman_bringup.support import polygon_margin, support_geometry
 from coman_description import load_description
 
 DESC = load_description()

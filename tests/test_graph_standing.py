@@ -11,7 +11,7 @@ from coman_bringup.fault_test import damping_delay, last_applied_command, steps_
 from coman_bringup.graph_start import start_robot
 from coman_bringup.recorder import Recorder
 from coman_bringup.report import stand_summary
-from coman_bringup.scenario import graph_without, joint_series, limb_series, wait_sim_time
+from coman_bringup.series import graph_without, joint_series, limb_series, wait_sim_time
 from coman_description import load_description
 from coman_sim_bridge.watchdog import damping_gains
 

@@ -12,7 +12,7 @@ from coman_bringup.background import BackgroundNode
 from coman_bringup.graph_start import start_robot
 from coman_bringup.recorder import Recorder
 from coman_bringup.report import frame_positions, stand_summary
-from coman_bringup.scenario import graph_without, limb_series, wait_sim_time
+from coman_bringup.series import graph_without, limb_series, wait_sim_time
 from coman_description import LIMBS, load_description
 
 DESC = load_description()

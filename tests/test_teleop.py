@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from coman_bringup.background import BackgroundNode
-from coman_bringup.target import offset_pose, quat_from_rpy, rotation_angle
+from coman_description.quaternion import offset_pose, quat_from_rpy, rotation_angle
 from coman_bringup.teleop import (TASKS, ZERO, KeyHold, KeyState, RawTerminal, Relay, check_frame, check_twist,
                                   handle_key, parse_keys, scale_twist)
 from coman_description.quaternion import quat_multiply

@@ -98,7 +98,7 @@ class Demo:
         from geometry_msgs.msg import PoseStamped, Twist
         from rclpy.qos import QoSProfile
 
-        from coman_bringup.scenario import ParameterSetter
+        from coman_bringup.parameter_client import ParameterSetter
 
         self.graph, self.rec, self.timing, self.run_dir, self.stop, self.out = graph, rec, timing, run_dir, stop, out
         self._PoseStamped, self._Twist = PoseStamped, Twist
@@ -276,7 +276,7 @@ class Demo:
         ~70 N, well above the impedance's stance threshold), then swing_foot:=l_sole (the IK anchors the right
         foot only and holds the left one as a task where it stands), then the rest of the way; the left foot
         unloads and its leg switches to its own gravity (ankle F/T below 20 N) before it is lifted."""
-        from coman_bringup.scenario import support_geometry
+        from coman_bringup.support import support_geometry
 
         tm = self.timing
         com0 = _pose_xyz(self.latest_ref("com"))
@@ -527,7 +527,7 @@ def summarize(rec, demo: Demo, run_dir: Path, wall: float, phases, timing: Timin
     """summary.json, series.npz and the plots of a run."""
     from coman_bringup.report import (ground_truth_series, ik_tick_times, plot_demo, plot_stand, stand_summary,
                                       task_error_maxima, window_mean, write_summary)
-    from coman_bringup.scenario import polygon_margin
+    from coman_bringup.support import polygon_margin
 
     marks, events = demo.marks, demo.events
     js, odom = rec.array("joint_states"), rec.array("odom")

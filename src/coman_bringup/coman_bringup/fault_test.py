@@ -30,7 +30,6 @@ import numpy as np
 
 from coman_bringup.background import BackgroundNode
 from coman_bringup.demo import REF_TIMEOUT_S, Demo, DemoError, Timing
-from coman_ros.stamp import header_seconds as _stamp
 
 FAULTS = ("ik", "limb", "bridge", "offboard")
 # the IK's reference filter as the demo runs it (slow CoM), and the robot's limits the table checks against
@@ -251,7 +250,7 @@ def run_ik_restarts(run: FaultRun, cycles: int, cfg: IkCycle) -> dict:
 def run_limb_failure(run: FaultRun, limb: str = "right_arm", dead_s: float = 1.0, after_s: float = 1.0) -> dict:
     """kill -9 of `limb`'s impedance node, `dead_s` of robot time, a restart: the watchdog's damping delay and the
     restart's torque steps (as tests/test_graph_standing.py checks them)."""
-    from coman_bringup.scenario import joint_series, limb_series
+    from coman_bringup.series import joint_series, limb_series
     from coman_sim_bridge.watchdog import damping_gains
 
     rec, graph, desc = run.rec, run.graph, run.rec.desc

@@ -90,7 +90,7 @@ class Monitor(BackgroundNode):
     """Checks everything the nodes publish towards the joints; counts the messages per stamp for the rates.
 
     Its own rclpy context and executor thread (like coman_bringup.recorder.Recorder). `latest_joint_stamp` and
-    `wait_for` make it usable with scenario.wait_sim_time.
+    `wait_for` make it usable with series.wait_sim_time.
     """
 
     def __init__(self, domain_id: int):
@@ -825,7 +825,7 @@ class FuzzRun:
     report: dict = field(default_factory=dict)
 
     def wait_robot_time(self, dt: float, timeout_s: float = 240.0) -> bool:
-        from coman_bringup.scenario import wait_sim_time
+        from coman_bringup.series import wait_sim_time
 
         return wait_sim_time(self.monitor, self.graph, self.monitor.latest_joint_stamp + dt, timeout_s)
 

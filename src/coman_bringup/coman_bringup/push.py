@@ -91,7 +91,7 @@ class PushScenario:
         from geometry_msgs.msg import WrenchStamped
         from rclpy.qos import DurabilityPolicy, QoSProfile
 
-        from coman_bringup.scenario import ParameterSetter
+        from coman_bringup.parameter_client import ParameterSetter
         from coman_impedance.cartesian_stiffness import CartesianStiffness
         from diagnostic_msgs.msg import DiagnosticStatus
 
@@ -113,7 +113,7 @@ class PushScenario:
         return self.rec.latest_joint_stamp
 
     def wait_until(self, t: float, timeout_s: float = 300.0) -> None:
-        from coman_bringup.scenario import wait_sim_time
+        from coman_bringup.series import wait_sim_time
 
         if not wait_sim_time(self.rec, self.graph, t, timeout_s):
             dead = [n for n, ok in self.graph.status().items() if not ok]
@@ -121,7 +121,7 @@ class PushScenario:
 
     def _window(self, t0: float, t1: float):
         """(mean joint positions, ground-truth wrist positions) of the samples stamped in [t0, t1]."""
-        from coman_bringup.scenario import joint_series
+        from coman_bringup.series import joint_series
 
         t, q, _, _ = joint_series(self.rec)
         pick = (t >= t0) & (t <= t1)
@@ -141,7 +141,7 @@ class PushScenario:
         """Mean ground-truth position of the wrist frame over [t0, t1] (odom + joints)."""
         import pinocchio as pin
 
-        from coman_bringup.scenario import joint_series
+        from coman_bringup.series import joint_series
 
         model, data = self.model.model, self.model.data
         frame = model.getFrameId(FRAME)

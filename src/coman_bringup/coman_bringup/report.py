@@ -155,7 +155,7 @@ def ground_truth_series(joint_states: np.ndarray, odom: np.ndarray, period_s: fl
     tau_g_norm (n,)."""
     import pinocchio as pin
 
-    from coman_bringup.scenario import SOLE_CORNERS
+    from coman_bringup.support import SOLE_CORNERS
 
     odom = _decimate(odom, period_s)
     model, data, rows = _configurations(joint_states, odom)

@@ -21,6 +21,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from coman_description.joint_index import JointIndex
+
 # Slack on the limits: the IK clips q_d to them exactly, another IK may round.
 POSITION_TOLERANCE = 1e-6  # rad
 VELOCITY_TOLERANCE = 1e-6  # rad/s
@@ -39,10 +41,10 @@ class SetpointHold:
                  velocity_limit=None, blend_s: float = 0.0):
         """`lower`, `upper`, `velocity_limit`: this limb's joint limits (default: none)."""
         self.joint_names = tuple(joint_names)
-        self._robot_joints = frozenset(robot_joint_names)
-        unknown = set(self.joint_names) - self._robot_joints
-        if unknown:
-            raise ValueError(f"joints {sorted(unknown)} are not the robot's")
+        try:  # a solution names any of the robot's joints; this limb's must all be there
+            self._index = JointIndex(self.joint_names, known_names=robot_joint_names)
+        except ValueError as err:
+            raise ValueError(f"{err} (the robot's)") from None
         self.timeout_s = float(timeout_s)
         n = len(self.joint_names)
         self._lower = np.full(n, -np.inf) if lower is None else np.array(lower, dtype=float)
@@ -153,16 +155,14 @@ class SetpointHold:
         """Message indices of this limb's joints (cached while the name list stays the same), or a reason."""
         if names == self._cached_names:
             return self._cached_slots
-        index = {}
-        for k, name in enumerate(names):
-            if name not in self._robot_joints:
-                return f"unknown joint {name!r}"
-            if name in index:
-                return f"joint {name!r} appears twice"
-            index[name] = k
-        missing = [n for n in self.joint_names if n not in index]
+        slots = self._index.slots(names)  # message index -> this limb's slot
+        if isinstance(slots, str):
+            return slots
+        missing = self._index.missing(names)
         if missing:
-            return f"missing joints: {', '.join(missing)}"
-        self._cached_names = list(names)
-        self._cached_slots = np.array([index[n] for n in self.joint_names], dtype=np.intp)
-        return self._cached_slots
+            return missing
+        ours = np.flatnonzero(slots >= 0)
+        message_index = np.empty(len(self.joint_names), dtype=np.intp)
+        message_index[slots[ours]] = ours
+        self._cached_names, self._cached_slots = list(names), message_index
+        return message_index

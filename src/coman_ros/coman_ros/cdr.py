@@ -286,6 +286,11 @@ class OdometryView(_StampedView):
     __slots__ = ("child_frame_id", "position", "orientation", "linear", "angular")
 
 
+def _as_bytes(buf) -> bytes:
+    """Any buffer (bytes, bytearray, memoryview) as bytes: what the readers below slice and unpack."""
+    return buf if type(buf) is bytes else bytes(memoryview(buf))
+
+
 def _check_encapsulation(buf: bytes) -> None:
     if len(buf) < _ORIGIN:
         raise CdrError("shorter than the 4-byte encapsulation header")
@@ -366,8 +371,7 @@ class JointStateDecoder:
 
     def decode(self, buf) -> JointStateView:
         """JointState bytes (any buffer) -> JointStateView; raises CdrError."""
-        if type(buf) is not bytes:
-            buf = bytes(memoryview(buf))
+        buf = _as_bytes(buf)
         layout = self._layout
         if (layout is not None and len(buf) >= layout.end and buf.startswith(b"\x00\x01")
                 and buf.startswith(layout.skeleton, _STAMP_END)):
@@ -471,8 +475,7 @@ class JointStateDecoder:
 
 def decode_imu(buf) -> ImuView:
     """sensor_msgs/Imu bytes (any buffer) -> ImuView; raises CdrError."""
-    if type(buf) is not bytes:
-        buf = bytes(memoryview(buf))
+    buf = _as_bytes(buf)
     view = ImuView()
     # orientation, its covariance (9), angular_velocity, its covariance, linear_acceleration, its covariance
     values = _read_float64s(buf, _read_header(buf, view), 4 + 9 + 3 + 9 + 3 + 9, "imu")
@@ -484,8 +487,7 @@ def decode_imu(buf) -> ImuView:
 
 def decode_wrench_stamped(buf) -> WrenchView:
     """geometry_msgs/WrenchStamped bytes (any buffer) -> WrenchView; raises CdrError."""
-    if type(buf) is not bytes:
-        buf = bytes(memoryview(buf))
+    buf = _as_bytes(buf)
     view = WrenchView()
     values = _read_float64s(buf, _read_header(buf, view), 6, "wrench")
     view.force = values[0:3]
@@ -495,8 +497,7 @@ def decode_wrench_stamped(buf) -> WrenchView:
 
 def decode_odometry(buf) -> OdometryView:
     """nav_msgs/Odometry bytes (any buffer) -> OdometryView; raises CdrError."""
-    if type(buf) is not bytes:
-        buf = bytes(memoryview(buf))
+    buf = _as_bytes(buf)
     view = OdometryView()
     view.child_frame_id, offset = _read_string(buf, _read_header(buf, view), "child_frame_id")
     # pose: position, orientation, covariance (36); twist: linear, angular, covariance
@@ -510,8 +511,7 @@ def decode_odometry(buf) -> OdometryView:
 
 def decode_clock(buf) -> int:
     """rosgraph_msgs/Clock bytes (any buffer) -> the clock in nanoseconds; raises CdrError."""
-    if type(buf) is not bytes:
-        buf = bytes(memoryview(buf))
+    buf = _as_bytes(buf)
     _check_encapsulation(buf)
     if len(buf) < _ORIGIN + _TIME.size:
         raise CdrError("clock past the end")
