@@ -153,11 +153,13 @@ def test_follows_the_solution_and_holds_the_last_setpoint_when_it_stops(graph, r
     np.testing.assert_allclose(command.velocity, 0.1)
     assert (np.asarray(command.effort) != 0.0).any()
     # the IK dies: after setpoint_timeout (0.1 s) of robot time the velocity drops, not before; the position
-    # stays. The last solution was sent for the state stamped t and taken at the tick of t or of the next state (it
-    # may come after its state); a solution's time is the limb's clock when it is taken, the stamp of the state
-    # before (t - 0.001 or t). So the velocity stays through t + 0.098 (0.099 s after t - 0.001: below the
-    # timeout) and is 0 from t + 0.102 (0.102 s after t: above it); the steps between are the timeout's boundary,
-    # within float rounding of the stamps (a fresh clone saw the drop at t + 0.099: 0.1 s after t - 0.001)
+    # stays. The last solution is sent once more now, after the command answering the state t arrived (the ones
+    # `repeat` sent may all have been taken ticks earlier, when the limb answered before any resend: a fresh clone
+    # then saw the drop 98 ms after t); it is taken at the tick of t + 0.001 or, if it comes after that state,
+    # of t + 0.002, and a solution's time is the limb's clock when it is taken, the stamp of the state before:
+    # t or t + 0.001. So the velocity stays through t + 0.098 (0.098 s after t: below the timeout, with a step
+    # of margin for float rounding) and is 0 from t + 0.102 (0.101 s after t + 0.001: above it)
+    send_solution()
     last_sent = t
     velocities = {}
     for k in range(1, 151):

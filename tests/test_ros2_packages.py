@@ -168,7 +168,7 @@ def test_colcon_install_is_an_ament_index_of_the_six_packages_with_their_executa
     assert {p: console_scripts(p) for p in PACKAGES if console_scripts(p)} == {
         "coman_sim_bridge": ["sim_bridge_node"], "coman_impedance": ["impedance_node", "impedance_limbs",
                                                                           "cartesian_stiffness_node"],
-        "coman_wbc": ["wbc_node"], "coman_bringup": ["coman", "teleop_node"]}
+        "coman_wbc": ["wbc_node"], "coman_bringup": ["coman", "teleop_node", "ik_supervisor"]}
     share = install / "coman_bringup/share/coman_bringup"
     assert (share / "launch/coman.launch.py").is_file()
     assert sorted(p.name for p in (share / "config").iterdir()) == sorted(p.name for p in (ROOT / "config").iterdir())

@@ -26,6 +26,7 @@ setup(
         "console_scripts": [
             'coman = coman_bringup.cli:main',
             'teleop_node = coman_bringup.teleop_node:main',
+            'ik_supervisor = coman_bringup.ik_supervisor:main',
         ],
     },
 )

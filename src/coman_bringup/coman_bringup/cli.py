@@ -25,7 +25,8 @@ from coman_ros.stamp import stamp_seconds
 
 
 class _RobotClockWatch:
-    """The robot's clock as `coman up` sees it (/clock, 100 Hz of robot time): the real-time factor per window."""
+    """The robot's clock as `coman up` sees it (/clock, 100 Hz of robot time): the real-time factor per window;
+    and the IK pair's states (ik_supervisor's /diagnostics), for `--standby`."""
 
     def __init__(self, domain: int, log_dir: Path):
         import rclpy
@@ -41,11 +42,28 @@ class _RobotClockWatch:
         self.robot_time = None
         self._window = None  # (wall, robot time) at the start of the current window
         self.node.create_subscription(Clock, "/clock", self._on_clock, 1)
+        from diagnostic_msgs.msg import DiagnosticArray
+
+        self.ik_states: dict[str, str] = {}  # IK name -> its state, as the supervisor reports it
+        self._reported_states: dict[str, str] = {}
+        self.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, 10)
         self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
 
     def _on_clock(self, msg) -> None:
         self.robot_time = stamp_seconds(msg.clock)
+
+    def _on_diagnostics(self, msg) -> None:
+        states = {s.name.split(": ", 1)[1]: s.message for s in msg.status if s.name.startswith("wbc_supervisor: ")}
+        if states:
+            self.ik_states = states
+
+    def ik_report(self) -> str | None:
+        """'IK: wbc_3 active, wbc_4 standby' when the pair's states changed, else None."""
+        if not self.ik_states or self.ik_states == self._reported_states:
+            return None
+        self._reported_states = dict(self.ik_states)
+        return "IK: " + ", ".join(f"{name} {state}" for name, state in self.ik_states.items())
 
     def spin(self, seconds: float) -> None:
         end = time.monotonic() + seconds
@@ -77,7 +95,8 @@ def cmd_up(args) -> int:
     run_dir = new_run_dir(args.out, "up")
     stop = stop_on_signals()
     with Graph(domain, run_dir) as graph:
-        start_robot(graph, args.mode, {"viewer": args.viewer}, ik=not args.no_ik, limb_processes=args.limb_processes)
+        start_robot(graph, args.mode, {"viewer": args.viewer}, ik=not args.no_ik, limb_processes=args.limb_processes,
+                    standby=args.standby)
         if args.cartesian_stiffness:
             graph.add_cartesian_stiffness()
         print(f"coman up: {args.mode} mode, domain {domain}, logs in {run_dir / 'logs'}  (Ctrl-C stops everything)")
@@ -96,6 +115,9 @@ def cmd_up(args) -> int:
                     print("coman up: the IK stopped; restarting it (the robot stands on its impedance nodes)")
                     graph.restart("wbc")
                 clock.spin(0.5)
+                line = clock.ik_report()
+                if line:
+                    print(f"  {line}", flush=True)
                 if time.monotonic() >= next_report:
                     next_report += args.rtf_period
                     line = clock.report()
@@ -160,6 +182,9 @@ def main(argv=None) -> int:
     up.add_argument("--viewer", action="store_true", help="open the MuJoCo viewer (needs a desktop)")
     up.add_argument("--no-ik", action="store_true", help="the robot only: bridge and impedance nodes")
     up.add_argument("--restart-ik", action="store_true", help="restart the IK whenever it dies")
+    up.add_argument("--standby", action="store_true",
+                    help="the IK as a pair: an active wbc_node and a hot standby that takes over when it dies "
+                         "(ik_supervisor; docs/faults.md)")
     up.add_argument("--limb-processes", action="store_true",
                     help="one process per limb (isolated from each other, at several times the CPU) instead of the "
                          "five limbs' nodes in one process")

@@ -31,7 +31,7 @@ import numpy as np
 from coman_bringup.background import BackgroundNode
 from coman_bringup.demo import REF_TIMEOUT_S, Demo, DemoError, Timing
 
-FAULTS = ("ik", "limb", "bridge", "offboard")
+FAULTS = ("ik", "failover", "limb", "bridge", "offboard")
 # the IK's reference filter as the demo runs it (slow CoM), and the robot's limits the table checks against
 IK_PARAMS = {"max_com_velocity": 0.05, "max_com_acceleration": 0.1}
 
@@ -43,6 +43,10 @@ class Limits:
     ik_startup_s: float = 1.5
     damping_delay_s: float = 0.020
     link_resume_s: float = 1.0
+    failover_gap_s: float = 0.020  # robot time from the killed IK's last solution to the standby's first
+    failover_jump_rad: float = 1e-4
+    failover_error_mm: float = 2.0  # the wrist's task error after the switch, against before
+    standby_ready_s: float = 5.0
 
 
 @dataclass
@@ -128,12 +132,12 @@ class FaultRun(Demo):
         return float(self.rec.array("odom")[-1, 3])
 
 
-def start_graph(graph, rec, ik: bool = True, limb_processes: bool = False):
-    """The robot (bridge + five impedance nodes, lockstep; with `limb_processes` a process per limb) and the IK,
-    running."""
+def start_graph(graph, rec, ik: bool = True, limb_processes: bool = False, standby: bool = False):
+    """The robot (bridge + five impedance nodes, lockstep; with `limb_processes` a process per limb) and the IK
+    (with `standby`: the pair of ik_supervisor), running."""
     from coman_bringup.graph_start import start_robot
 
-    start_robot(graph, "lockstep", ik=ik, ik_params=IK_PARAMS, limb_processes=limb_processes)
+    start_robot(graph, "lockstep", ik=ik, ik_params=IK_PARAMS, limb_processes=limb_processes, standby=standby)
     if not rec.wait_for(lambda: rec.latest_joint_stamp > 0.0 or not all(graph.status().values()), 120.0) \
             or rec.latest_joint_stamp <= 0.0:
         raise DemoError(f"the simulation did not start; see {graph.run_dir / 'logs'}")
@@ -213,6 +217,145 @@ def ik_restart_cycle(run: FaultRun, k: int, cfg: IkCycle) -> dict:
         "r_arm_tracking_mrad": 1e3 * tracking,
         **startup_phases(node.log_path, epoch, to_epoch(node.started_at), to_epoch(rec.solution_arrivals[n_before])),
     }
+
+
+# ---------------------------------------------------------------------------------------------- the IK fails over
+@dataclass
+class FailoverCycle:
+    """One kill -9 of the active IK of the pair [robot time s unless said]."""
+    motion_s: float = 0.4  # teleop motion before the kill (and the task error before it: its last 0.2 s)
+    after_s: float = 0.4  # teleop motion after the standby's first solution (task error: 0.2-0.4 s after it)
+    wrist_speed: float = 0.02  # [m/s], as a 2 s /cmd_vel of 0.02 m/s, alternating direction per cycle
+    in_flight_s: float = 0.005  # [wall] a solution arriving this soon after the kill may still be the killed IK's
+
+
+class IkPair:
+    """The IKs of the pair as the supervisor runs them: its child processes (names from their command lines) and
+    their lifecycle states, asked through each one's /<name>/get_state service."""
+
+    def __init__(self, run: FaultRun):
+        self.run = run
+        self.supervisor = run.graph.nodes["wbc_supervisor"]
+        self._clients = {}
+
+    def processes(self) -> dict[str, int]:
+        """{node name: pid} of the supervisor's live wbc_node children."""
+        out = {}
+        for entry in Path("/proc").iterdir():
+            if not entry.name.isdigit():
+                continue
+            try:
+                ppid = int((entry / "stat").read_text().rsplit(")", 1)[1].split()[1])
+                if ppid != self.supervisor.pid:
+                    continue
+                argv = (entry / "cmdline").read_bytes().split(b"\0")
+            except (OSError, ValueError, IndexError):
+                continue
+            names = [a.decode()[len("__node:="):] for a in argv if a.startswith(b"__node:=")]
+            if names and b"coman_wbc.wbc_node" in argv:
+                out[names[0]] = int(entry.name)
+        return out
+
+    def states(self, timeout_s: float = 5.0) -> dict[str, tuple[int, str]]:
+        """{name: (pid, lifecycle state)}; a process whose service does not answer in time: 'starting'."""
+        from lifecycle_msgs.srv import GetState
+
+        node, out = self.run.rec.node, {}
+        for name, pid in self.processes().items():
+            client = self._clients.get(name) or self._clients.setdefault(
+                name, node.create_client(GetState, f"/{name}/get_state"))
+            state = "starting"
+            if client.wait_for_service(timeout_sec=0.5):
+                future = client.call_async(GetState.Request())
+                end = time.monotonic() + timeout_s
+                while not future.done() and time.monotonic() < end:
+                    time.sleep(0.005)
+                if future.done() and future.result() is not None:
+                    state = future.result().current_state.label
+            out[name] = (pid, state)
+        return out
+
+    def wait_pair(self, timeout_s: float = 60.0, exclude=()) -> tuple[str, int, str]:
+        """Until one IK is active and another (not in `exclude`) is inactive: (active name, its pid, standby name)."""
+        end = time.monotonic() + timeout_s
+        while time.monotonic() < end:
+            states = self.states()
+            active = [(n, pid) for n, (pid, st) in states.items() if st == "active"]
+            standby = [n for n, (_, st) in states.items() if st == "inactive" and n not in exclude]
+            if len(active) == 1 and standby:
+                return active[0][0], active[0][1], standby[0]
+            self.run.wait(until=self.run.now + 0.05)
+        raise DemoError(f"no active IK and standby within {timeout_s:g} s: {self.states()}")
+
+
+def _error_norm_mm(errors: np.ndarray, t0: float, t1: float) -> float:
+    sel = (errors[:, 0] >= t0) & (errors[:, 0] <= t1)
+    return 1e3 * float(np.linalg.norm(errors[sel, 1:4], axis=1).mean()) if sel.any() else np.nan
+
+
+def failover_cycle(run: FaultRun, pair: IkPair, k: int, cfg: FailoverCycle) -> dict:
+    """Teleop motion, kill -9 of the active IK, the standby's takeover measured, teleop motion after it."""
+    rec = run.rec
+    active, pid, standby = pair.wait_pair()
+    push = run.teleop(cfg.wrist_speed * (1.0 if k % 2 == 0 else -1.0))
+    run.wait(until=run.now + cfg.motion_s, every=push)
+    z0 = run.pelvis_z()
+    os.kill(pid, 9)
+    killed_wall = time.monotonic()
+    run.event(f"failover {k + 1}: kill -9 {active}", mark=f"failover_{k}")
+    t_kill = run.marks[f"failover_{k}"]
+    arrivals_at_kill = len(rec.solution_arrivals)
+    run.wait(cond=lambda: any(a > killed_wall + cfg.in_flight_s for a in rec.solution_arrivals[arrivals_at_kill:]),
+             every=push, timeout_s=REF_TIMEOUT_S, what=f"a solution of the standby {standby}")
+    solutions, arrivals = rec.array("solution"), np.array(rec.solution_arrivals)
+    n = min(len(solutions), len(arrivals))
+    solutions, arrivals = solutions[:n], arrivals[:n]
+    old = solutions[arrivals <= killed_wall + cfg.in_flight_s]
+    new = solutions[arrivals > killed_wall + cfg.in_flight_s]
+    last_old, first_new = old[np.argmax(old[:, 0])], new[0]
+    steps_before = np.abs(np.diff(old[-20:, 1:], axis=0)).max(axis=1) if len(old) > 2 else np.array([np.nan])
+    run.wait(until=float(first_new[0]) + cfg.after_s, every=push)
+    run.wrist_twist(0.0)
+    _, _, new_standby = pair.wait_pair(timeout_s=60.0, exclude=(standby,))
+    ready_s = time.monotonic() - killed_wall
+    errors = rec.array("error_r_wrist")
+    odom = rec.array("odom")
+    odom = odom[odom[:, 0] >= t_kill - cfg.motion_s]
+    return {
+        "cycle": k + 1, "killed": active, "took_over": standby, "new_standby": new_standby,
+        "gap_s": float(first_new[0] - last_old[0]),
+        "jump_rad": float(np.abs(first_new[1:] - last_old[1:]).max()),
+        "tick_step_before_rad": float(np.nanmax(steps_before)),
+        "r_wrist_error_before_mm": _error_norm_mm(errors, t_kill - 0.2, t_kill),
+        "r_wrist_error_after_mm": _error_norm_mm(errors, float(first_new[0]) + 0.2, float(first_new[0]) + 0.4),
+        "standby_ready_s": ready_s,
+        "pelvis_drop_mm": 1e3 * (z0 - float(odom[:, 3].min())) if len(odom) else np.nan,
+    }
+
+
+def run_failovers(run: FaultRun, cycles: int, cfg: FailoverCycle) -> dict:
+    run.wait_ik_running()
+    run.hold_for(0.5)
+    pair = IkPair(run)
+    rows = []
+    rows = [failover_cycle(run, pair, k, cfg) for k in range(cycles)]
+    return {"cycles": rows, "standby_cpu": standby_cpu(run, pair)}
+
+
+def standby_cpu(run: FaultRun, pair: IkPair, seconds: float = 5.0) -> dict:
+    """CPU (% of one core) of the standby and of the active IK over `seconds` of wall time, from /proc."""
+    active, pid, standby = pair.wait_pair()
+    pids = {"active": pid, "standby": pair.processes()[standby]}
+    clk = os.sysconf("SC_CLK_TCK")
+
+    def cpu(p):
+        fields = Path(f"/proc/{p}/stat").read_text().rsplit(")", 1)[1].split()
+        return (int(fields[11]) + int(fields[12])) / clk
+
+    before, wall = {k: cpu(p) for k, p in pids.items()}, time.monotonic()
+    time.sleep(seconds)
+    wall = time.monotonic() - wall
+    return {f"{k}_cpu_pct": 100.0 * (cpu(p) - before[k]) / wall for k, p in pids.items()}
 
 
 IMPORT_PROBE = """
@@ -621,7 +764,7 @@ def run_offboard(run_dir: Path, domain: int, cuts, allow_list: bool = True, cut_
 
 # ---------------------------------------------------------------------------------------------- the run
 def _graph_part(name: str, domain: int, run_dir: Path, stop: dict, body, ik: bool = True,
-                limb_processes: bool = False) -> dict:
+                limb_processes: bool = False, standby: bool = False) -> dict:
     """One scenario in a fresh graph (its own domain and log folder); its recorded series kept for the plots."""
     from coman_bringup.env import apply_to_this_process
     from coman_bringup.processes import Graph
@@ -635,7 +778,7 @@ def _graph_part(name: str, domain: int, run_dir: Path, stop: dict, body, ik: boo
         rec = Recorder(domain)
         run = FaultRun(graph, rec, part_dir, stop)
         try:
-            start_graph(graph, rec, ik=ik, limb_processes=limb_processes)
+            start_graph(graph, rec, ik=ik, limb_processes=limb_processes, standby=standby)
             run.wall_start = time.monotonic()
             result = body(run)
         except DemoError as exc:
@@ -689,6 +832,7 @@ def table(results: dict, limits: Limits) -> list[str]:
         row("right arm |q_d - q| 0.5-1 s after resume, max [mrad]", np.nanmax(col["r_arm_tracking_mrad"]))
     elif ik:
         rows.append(f"IK restarts: {ik.get('error', 'no cycle completed')}")
+    _failover_rows(rows, row, results.get("failover"), limits)
     for key, setting in (("limb", "the robot alone"), ("limb_with_ik", "the IK running")):
         _limb_rows(rows, row, results.get(key), setting, limits)
     bridge = results.get("bridge")
@@ -745,6 +889,32 @@ def table(results: dict, limits: Limits) -> list[str]:
         if off.get("error"):
             rows.append(f"offboard: {off['error']}")
     return rows
+
+
+def _failover_rows(rows, row, failover, limits: Limits) -> None:
+    if not failover or not failover.get("cycles"):
+        if failover:
+            rows.append(f"IK failover: {failover.get('error', 'no cycle completed')}")
+        return
+    c = failover["cycles"]
+    col = {k: np.array([r[k] for r in c], dtype=float) for k in c[0] if not isinstance(c[0][k], str)}
+    rows.append(f"IK failover (kill -9 of the active IK, the standby takes over) during teleop motion: {len(c)} cycles")
+    row("falls", int(failover["run"]["fell"]), "0", not failover["run"]["fell"])
+    row("killed IK's last q_d -> standby's first, max [ms, robot time]", 1e3 * col["gap_s"].max(),
+        f"<= {1e3 * limits.failover_gap_s:g}", col["gap_s"].max() <= limits.failover_gap_s)
+    row("  ... median [ms, robot time]", 1e3 * np.median(col["gap_s"]))
+    row("jump of q_d across the switch, max [rad]", col["jump_rad"].max(), f"< {limits.failover_jump_rad:g}",
+        col["jump_rad"].max() < limits.failover_jump_rad)
+    row("  (a tick's step of q_d before the kill, max [rad])", col["tick_step_before_rad"].max())
+    change = np.abs(col["r_wrist_error_after_mm"] - col["r_wrist_error_before_mm"])
+    row("r_wrist task error after the switch vs before, max change [mm]", np.nanmax(change),
+        f"<= {limits.failover_error_mm:g}", np.nanmax(change) <= limits.failover_error_mm)
+    row("kill -> new standby ready, max [s, wall]", col["standby_ready_s"].max(), f"<= {limits.standby_ready_s:g}",
+        col["standby_ready_s"].max() <= limits.standby_ready_s)
+    row("largest pelvis drop across a failover [mm]", np.nanmax(col["pelvis_drop_mm"]),
+        f"< {limits.pelvis_drop_mm:g}", np.nanmax(col["pelvis_drop_mm"]) < limits.pelvis_drop_mm)
+    for key, value in (failover.get("standby_cpu") or {}).items():
+        row(f"CPU of the {key.split('_')[0]} IK while waiting [% of a core]", value)
 
 
 def _limb_rows(rows, row, limb, setting: str, limits: Limits) -> None:
@@ -808,12 +978,40 @@ def plot_faults(results: dict, run_dir: Path) -> list[Path]:
             paths.append(run_dir / "ik_restarts_pelvis.png")
             fig.savefig(paths[-1], dpi=110)
             plt.close(fig)
+    failover = results.get("failover")
+    if failover and failover.get("cycles"):
+        c = failover["cycles"]
+        n = [r["cycle"] for r in c]
+        fig, axes = plt.subplots(4, 1, figsize=(9, 8.5), sharex=True)
+        axes[0].plot(n, [1e3 * r["gap_s"] for r in c], "o")
+        axes[0].axhline(1e3 * Limits.failover_gap_s, color="r", lw=0.8)
+        axes[0].set_ylabel("last -> first q_d\n[ms robot]")
+        axes[1].semilogy(n, [r["jump_rad"] for r in c], "o", label="across the switch")
+        axes[1].semilogy(n, [r["tick_step_before_rad"] for r in c], "k.", label="a tick's step before")
+        axes[1].axhline(Limits.failover_jump_rad, color="r", lw=0.8)
+        axes[1].set_ylabel("q_d jump [rad]")
+        axes[1].legend(fontsize=8)
+        axes[2].plot(n, [r["r_wrist_error_before_mm"] for r in c], "o", label="before the kill")
+        axes[2].plot(n, [r["r_wrist_error_after_mm"] for r in c], "x", label="after the switch")
+        axes[2].set_ylabel("r_wrist task\nerror [mm]")
+        axes[2].legend(fontsize=8)
+        axes[3].plot(n, [r["standby_ready_s"] for r in c], "o")
+        axes[3].axhline(Limits.standby_ready_s, color="r", lw=0.8)
+        axes[3].set_ylabel("new standby\nready [s wall]")
+        axes[3].set_xlabel("failover cycle")
+        fig.suptitle("IK failover: kill -9 of the active IK, the standby takes over")
+        fig.tight_layout()
+        paths.append(run_dir / "ik_failovers.png")
+        fig.savefig(paths[-1], dpi=110)
+        plt.close(fig)
     return paths
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
     parser.add_argument("--faults", default=",".join(FAULTS), help=f"comma-separated subset of {','.join(FAULTS)}")
     parser.add_argument("--cycles", type=int, default=20, help="IK kill/restart cycles")
+    parser.add_argument("--failover-cycles", type=int, default=50, help="kill -9 cycles of the active IK of the "
+                        "pair (failover: the standby takes over)")
     parser.add_argument("--dead", type=float, default=IkCycle.dead_s, help="the IK stays dead this long [s robot]")
     parser.add_argument("--cuts", default="2,10", help="link cuts of the offboard IK, comma-separated: each lasts "
                         "this long in wall time and in robot time, whichever ends later [s]")
@@ -823,7 +1021,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
                         help="Fast DDS profile (config/) of the offboard part: fastdds_offboard.xml (15 s lease) or "
                         "fastdds_localhost.xml (5 s)")
     parser.add_argument("--domain", type=int, default=None,
-                        help="first ROS_DOMAIN_ID D; the parts take D..D+4 (default: random)")
+                        help="first ROS_DOMAIN_ID D; the parts take D..D+5 (default: random)")
     parser.add_argument("--out", default=None, help="where run folders go (default ./out)")
     return parser
 
@@ -840,7 +1038,7 @@ def run_fault_test(args) -> int:
     run_dir = new_run_dir(args.out, "faults")
     stop = stop_on_signals()
     cfg = IkCycle(dead_s=float(args.dead))
-    print(f"coman fault-test: {', '.join(faults)}; domains {domain}..{domain + 4}; output {run_dir}",
+    print(f"coman fault-test: {', '.join(faults)}; domains {domain}..{domain + 5}; output {run_dir}",
           flush=True)
     results: dict = {}
     wall = time.monotonic()
@@ -852,6 +1050,9 @@ def run_fault_test(args) -> int:
     if wanted("ik"):
         results["ik"] = _graph_part("ik", domain, run_dir, stop, lambda run: run_ik_restarts(run, args.cycles, cfg))
         results["ik"]["imports"] = import_times(graph_env(domain, run_dir / "ros_logs"))
+    if wanted("failover"):
+        results["failover"] = _graph_part("failover", domain + 5, run_dir, stop, lambda run: run_failovers(
+            run, args.failover_cycles, FailoverCycle()), standby=True)
     if wanted("limb"):
         # a limb killed alone: each limb in a process of its own
         results["limb"] = _graph_part("limb", domain + 1, run_dir, stop, run_limb_failure, ik=False,

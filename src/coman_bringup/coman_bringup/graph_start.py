@@ -21,17 +21,20 @@ def new_run_dir(out: str | None, tag: str) -> Path:
 
 
 def start_robot(graph, mode: str, bridge_params: dict | None = None, ik: bool = False, ik_params=None,
-                limb_processes: bool = False):
+                limb_processes: bool = False, standby: bool = False):
     """The bridge and the five limbs' impedance nodes (the robot), and the whole-body IK if `ik`. The limbs run in
     one process (coman_impedance.host: a fraction of the CPU, and one wake-up per step instead of five), or with
-    `limb_processes` one process each (a limb can then be killed alone)."""
+    `limb_processes` one process each (a limb can then be killed alone). With `standby`, the IK is a pair (an
+    active wbc_node and a hot standby, coman_bringup.ik_supervisor)."""
     graph.add_sim_bridge({"mode": mode, **(bridge_params or {})})
     if limb_processes:
         for limb in LIMBS:
             graph.add_impedance(limb)
     else:
         graph.add_limbs(LIMBS)
-    if ik:
+    if ik and standby:  # an active IK and a hot standby (ik_supervisor)
+        graph.add_ik_pair(ik_params)
+    elif ik:
         graph.add_wbc(ik_params)
 
 

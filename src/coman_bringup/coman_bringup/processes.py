@@ -20,6 +20,7 @@ EXECUTABLES = {
     "cartesian_stiffness_node": "coman_impedance.cartesian_stiffness_node",
     "wbc_node": "coman_wbc.wbc_node",
     "teleop_node": "coman_bringup.teleop_node",
+    "ik_supervisor": "coman_bringup.ik_supervisor",
 }
 
 
@@ -34,10 +35,13 @@ def node_argv(executable: str, params_files=(), params: dict | None = None, name
     for f in params_files:
         argv += ["--params-file", str(config_file(f) if not os.path.isabs(str(f)) else f)]
     for k, v in (params or {}).items():
-        if isinstance(v, bool):
-            v = "true" if v else "false"
-        argv += ["-p", f"{k}:={v}"]
+        argv += ["-p", f"{k}:={_arg(v)}"]
     return argv
+
+
+def _arg(value) -> str:
+    """A parameter value as a command line's `-p name:=value` writes it."""
+    return ("true" if value else "false") if isinstance(value, bool) else str(value)
 
 
 @dataclass
@@ -130,6 +134,13 @@ class Graph:
 
     def add_wbc(self, params=None, params_files=("wbc.yaml",)) -> NodeProcess:
         return self.add("wbc", "wbc_node", params_files, params)
+
+    def add_ik_pair(self, ik_params=None, params=None) -> NodeProcess:
+        """The IK as an active wbc_node and a hot standby, started and failed over by ik_supervisor (`params` its
+        own, `ik_params` given to every IK it starts; their logs beside the others, logs/wbc_<k>.log)."""
+        overrides = " ".join(f"{k}:={_arg(v)}" for k, v in (ik_params or {}).items())
+        return self.add("wbc_supervisor", "ik_supervisor", (), {"log_dir": str(self.run_dir / "logs"),
+                                                                 "ik_parameters": overrides, **(params or {})})
 
     def process_of(self, name: str) -> str:
         """The process that runs `name`: a limb's host process (its own or the one of all the limbs), or the

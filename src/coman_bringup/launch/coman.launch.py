@@ -1,5 +1,5 @@
 """ros2 launch coman_bringup coman.launch.py [mode:=paced|realtime|lockstep] [ik:=true|false]
-                                            [limb_processes:=false|true]
+                                            [limb_processes:=false|true] [standby:=false|true]
 
 For machines with a ROS 2 Jazzy install (launch_ros is not on PyPI; on pip-only machines use `coman up`,
 which starts the same processes with the same parameters). The nodes' environment (localhost discovery, Fast DDS
@@ -9,7 +9,7 @@ coman_bringup.env.graph_settings, the function `coman up` uses too; the paramete
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, SetEnvironmentVariable
 from launch.conditions import IfCondition, UnlessCondition
-from launch.substitutions import LaunchConfiguration
+from launch.substitutions import LaunchConfiguration, PythonExpression
 from launch_ros.actions import Node
 
 from coman_bringup.env import config_file, graph_settings
@@ -21,6 +21,8 @@ def generate_launch_description():
     actions = [
         DeclareLaunchArgument("mode", default_value="paced", description="paced|realtime|lockstep"),
         DeclareLaunchArgument("ik", default_value="true", description="start the whole-body IK"),
+        DeclareLaunchArgument("standby", default_value="false",
+                              description="the IK as an active wbc_node and a hot standby (ik_supervisor)"),
         DeclareLaunchArgument("limb_processes", default_value="false",
                               description="one process per limb instead of the five limbs' nodes in one process"),
     ]
@@ -37,6 +39,13 @@ def generate_launch_description():
         actions.append(Node(package="coman_impedance", executable="impedance_node", namespace="impedance", name=limb,
                             output="screen", parameters=[str(config_file("impedance.yaml")), {"limb": limb}],
                             condition=IfCondition(per_limb)))
+    ik = LaunchConfiguration("ik")
+    standby = LaunchConfiguration("standby")
     actions.append(Node(package="coman_wbc", executable="wbc_node", name="wbc", output="screen",
-                        parameters=[str(config_file("wbc.yaml"))], condition=IfCondition(LaunchConfiguration("ik"))))
+                        parameters=[str(config_file("wbc.yaml"))],
+                        condition=IfCondition(PythonExpression(["'", ik, "' == 'true' and '", standby, "' != 'true'"]))))
+    # the pair: ik_supervisor starts the IKs (wbc_1, wbc_2, ...) itself, as their parent (docs/faults.md)
+    actions.append(Node(package="coman_bringup", executable="ik_supervisor", name="wbc_supervisor", output="screen",
+                        parameters=[{"params_file": str(config_file("wbc.yaml"))}],
+                        condition=IfCondition(PythonExpression(["'", ik, "' == 'true' and '", standby, "' == 'true'"]))))
     return LaunchDescription(actions)

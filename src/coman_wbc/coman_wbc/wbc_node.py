@@ -12,6 +12,19 @@ Interface (names as in CartesI/O):
   pub  /cartesian/com_position                    geometry_msgs/PointStamped, CoM of q_d
   pub  /diagnostics                               per-level status, iterations and time; tick time p50/p99
 Tasks on topics: l_wrist, r_wrist, l_sole, r_sole (the swing foot only), com.
+
+A managed (lifecycle) node: `configure` loads the model and the stack and subscribes; `activate` seeds q_d from
+the limbs' held setpoints (as a restart does) and starts ticking and publishing; `deactivate` stops publishing
+and ticking, and keeps the model, the stack, the subscriptions and the parameters (warm: the next activation
+seeds again from what the limbs hold then); `cleanup` releases what `configure` made; `shutdown` ends the
+process. Started plainly (`autostart` true, the default) it configures and activates itself.
+
+Configured but inactive it is a hot standby (coman_bringup.ik_supervisor): it follows what a takeover needs
+without ticking: the active IK's filtered references (/cartesian/<task>/current_reference), the latest reference
+of each task (kept, not applied), and the parameters set online on the active IK (/parameter_events of the other
+/wbc* nodes). Activated while those are fresh (a takeover), it seeds q_d from the limbs' held setpoints, starts its
+reference filters where the active one's were, applies the latest references, and skips the start ramp of the
+last level (the robot is already in the stack's regime): its first solution continues the active one's.
 """
 from __future__ import annotations
 
@@ -23,8 +36,9 @@ import pinocchio as pin
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped, PoseStamped, TwistStamped
-from rcl_interfaces.msg import SetParametersResult
-from rclpy.node import Node
+from rcl_interfaces.msg import ParameterEvent, SetParametersResult
+from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
+from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64MultiArray
@@ -69,6 +83,12 @@ REFERENCE_QUEUE = 8
 # Between ticks the loop sleeps until this long (wall) before the next tick is due on the robot's clock, then
 # takes the newest /joint_states: the IK wakes about once per tick instead of once per joint state.
 HOLD_OFF_MARGIN_S = 0.0015
+# A standby (configured, inactive) serves its executor this often, so an activation is handled within it, and
+# reads what it follows this often (the active IK publishes its filtered references at monitor_rate, 50 Hz).
+STANDBY_POLL_S = 0.005
+STANDBY_FOLLOW_S = 0.02
+# A takeover carries the active IK's filtered references over if its latest one is at most this old (robot time).
+CARRY_MAX_AGE_S = 0.1
 
 
 def _pose_msg(msg: PoseStamped, pose: pin.SE3) -> None:
@@ -79,12 +99,103 @@ def _pose_msg(msg: PoseStamped, pose: pin.SE3) -> None:
     o.x, o.y, o.z, o.w = float(q[0]), float(q[1]), float(q[2]), float(q[3])
 
 
-class WbcNode(Node):
+class WbcNode(LifecycleNode):
     def __init__(self):
         super().__init__("wbc")
         self.desc = load_description()
         self.log = ThrottledLogger(self.get_logger())
         self._declare_parameters()
+        self.dt = 1.0 / self._param("rate")
+        self.active = False  # ticking and publishing (the lifecycle state "active")
+        self.joint_states_input = None  # None: not configured (no model, stack or subscriptions)
+        self.filters: dict[str, object] = {}
+        self.add_on_set_parameters_callback(self._validate_parameters)
+        self.add_post_set_parameters_callback(self._apply_parameters)
+        self.robot_clock = RobotClock()
+        self.create_timer(0.25, self._check_silence)
+        self.ticks = 0
+        self.failures = 0
+        if self._param("autostart"):
+            for transition in (self.trigger_configure, self.trigger_activate):
+                if transition() != TransitionCallbackReturn.SUCCESS:
+                    raise SystemExit(f"wbc: {transition.__name__} failed; see the log above")
+        else:
+            self.get_logger().info("wbc: autostart false: unconfigured, waiting for the lifecycle transitions "
+                                   "(ros2 lifecycle set /wbc configure, then activate)")
+
+    # ------------------------------------------------------------------ lifecycle
+    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        try:
+            self._configure()
+        except Exception as exc:  # noqa: BLE001 - a stack file or back-end that cannot load: say why, stay unconfigured
+            self.get_logger().error(f"wbc: configure failed: {exc}")
+            self._release()
+            return TransitionCallbackReturn.FAILURE
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Seed again from what the limbs hold now (as a restart does), carrying the active IK's state over if
+        this standby followed one (a takeover), then tick and publish."""
+        self._follow()
+        self._restart_seeding()
+        self._takeover = bool(self._carried)
+        self.active = True
+        self.get_logger().info("wbc: active: seeding q_d from the limbs' setpoints, then publishing")
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self.active = False
+        self.get_logger().info(f"wbc: inactive after {self.ticks} ticks: not publishing; model, stack and "
+                               "subscriptions kept")
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
+        # from inactive only: the loop is not waiting on these inputs (it waits on them only while active)
+        self._release()
+        self.get_logger().info("wbc: cleaned up: unconfigured")
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
+        # (from any state, possibly inside a wait on the inputs: released by close() once the loop has ended)
+        self.active = False
+        self.get_logger().info("wbc: shut down (finalized): the process ends")
+        return TransitionCallbackReturn.SUCCESS
+
+    @property
+    def finalized(self) -> bool:
+        return self._state_machine.current_state[1] == "finalized"
+
+    def _restart_seeding(self) -> None:
+        """Seed at the next joint state from the limbs' held setpoints (waiting at most seed_timeout_s)."""
+        self.started = False
+        self.ramping = True
+        self.velocity_expiry.clear()
+        self.start_wall = time.monotonic()
+        self.robot_clock = RobotClock()  # (an inactive IK does not follow the robot's clock)
+        self.clock_wall = None
+        if not self._seed_inputs:
+            self._subscribe_seeds()
+
+    def _release(self) -> None:
+        """Undo `_configure`: the subscriptions (the sampler node), the publishers, the model and the stack."""
+        self.active = False
+        sampler = getattr(self, "_sampler", None)
+        if sampler is not None:
+            sampler.destroy()
+            self._sampler = None
+        for publisher in getattr(self, "_publishers_made", ()):
+            self.destroy_publisher(publisher)
+        self._publishers_made = []
+        if getattr(self, "_parameter_events", None) is not None:
+            self.destroy_subscription(self._parameter_events)
+            self._parameter_events = None
+        self.joint_states_input = None
+        self.filters = {}
+        for name in ("ik", "estimator"):
+            if hasattr(self, name):
+                delattr(self, name)
+
+    def _configure(self) -> None:
         p = self._param
         self.ik = WholeBodyIK.from_yaml(p("stack_file") or None, backend=p("backend"), hierarchy=p("hierarchy"))
         self.estimator = BaseEstimator(build_pinocchio_model())
@@ -101,7 +212,15 @@ class WbcNode(Node):
         self.joint_states_input = self._sampler.subscribe(JointState, "/joint_states", qos, raw=True)
         self._joint_states_decoder = JointStateDecoder()
         self._imu_input = self._sampler.subscribe(Imu, "/imu/data", qos)
+        self._seed_inputs = []
         self._subscribe_seeds()
+        # what a standby follows for a takeover (read only while inactive; see the module's docstring)
+        self._carried_inputs = {t: self._sampler.subscribe(PoseStamped, f"/cartesian/{t}/current_reference", qos)
+                                for t in CARTESIAN_TOPICS + ("com",)}
+        self._carried: dict[str, PoseStamped] = {}
+        self._latest_reference: dict[str, tuple[str, object, float]] = {}  # task -> (kind, message, wall time)
+        self._parameter_events = self.create_subscription(ParameterEvent, "/parameter_events",
+                                                          self._on_parameter_event, QoSProfile(depth=100))
         queue = QoSProfile(depth=REFERENCE_QUEUE)
         self._reference_inputs = [
             (task, self._sampler.subscribe(PoseStamped, f"/cartesian/{task}/reference", queue),
@@ -116,11 +235,12 @@ class WbcNode(Node):
                            for t in CARTESIAN_TOPICS + ("com",)}
         self.com_pub = self.create_publisher(PointStamped, "/cartesian/com_position", qos)
         self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", QoSProfile(depth=10))
+        self._publishers_made = [self.solution_pub, *self.current_ref_pubs.values(), *self.error_pubs.values(),
+                                 self.com_pub, self.diag_pub]
+        self._takeover = False  # the next seeding carries the active IK's state over
 
         self.started = False
         self.start_wall = time.monotonic()
-        self.robot_clock = RobotClock()
-        self.create_timer(0.25, self._check_silence)
         self.sim_time = 0.0
         self.clock_wall: float | None = None  # wall time when the IK's clock was last set from a stamp
         self.next_tick = None
@@ -131,12 +251,8 @@ class WbcNode(Node):
         self.next_diagnostics = 0.0
         self.velocity_expiry: dict[str, float] = {}
         self.tick_times: list[float] = []
-        self.failures = 0
         self.damped = False  # the IK's chatter damping on at the last tick
-        self.ticks = 0
-        self.filters: dict[str, object] = {}
-        self.add_on_set_parameters_callback(self._validate_parameters)
-        self.add_post_set_parameters_callback(self._apply_parameters)
+        self.filters = {}
         self.get_logger().info(
             f"wbc: stack {self.ik.stack!r}; backend {p('backend')}, hierarchy {p('hierarchy')}; "
             f"{p('rate'):.0f} Hz on the robot's clock; waiting for the limbs' setpoints to seed q_d")
@@ -146,6 +262,8 @@ class WbcNode(Node):
         return self.get_parameter(name).value
 
     def _declare_parameters(self):
+        declare(self, "autostart", True, "configure and activate at start (false: wait for the lifecycle "
+                "transitions, e.g. a standby IK)", read_only=True)
         declare(self, "rate", 250.0, "IK ticks per second of robot time [Hz]", low=10.0, high=1000.0)
         declare(self, "stack_file", "", "stack YAML ('' = config/wbc_stack.yaml)", read_only=True)
         declare(self, "backend", "daqp", "QP back-end: daqp | proxsuite | qpsolvers:<name>", read_only=True)
@@ -293,7 +411,7 @@ class WbcNode(Node):
             self.get_logger().info(f"/joint_states back after {gap:.1f} s at t = {now:.3f} s; resuming from q_d")
 
     def _check_silence(self) -> None:
-        if self.robot_clock.went_silent(time.monotonic()):
+        if self.active and self.robot_clock.went_silent(time.monotonic()):
             self.get_logger().warning(
                 f"no /joint_states for {self.robot_clock.restart_silence_s:g} s (the bridge or the link is down): not "
                 "ticking; q_d is kept for when they return")
@@ -301,15 +419,30 @@ class WbcNode(Node):
     def run(self, executor, stop) -> None:
         """The node's loop: /joint_states drives it (raw, coman_ros.loop). Between ticks it does not wake for every
         joint state: robot time never runs faster than the wall clock, so until the next tick is due the loop
-        only serves the executor, then takes the newest joint state (depth 1)."""
-        loop = WaitLoop(self, executor, [self.joint_states_input])
-        while not stop.requested and self.context.ok():
+        only serves the executor, then takes the newest joint state (depth 1). Not active, it only serves the
+        executor (the lifecycle and parameter services): an inactive IK costs no tick and no take."""
+        idle = WaitLoop(self, executor, [], poll_period_s=STANDBY_POLL_S)
+        loop = None
+        next_follow = 0.0
+        while not stop.requested and self.context.ok() and not self.finalized:
+            if not self.active or self.joint_states_input is None:
+                loop = None
+                if self.joint_states_input is not None:  # a standby: follow what a takeover needs
+                    if time.monotonic() >= next_follow:
+                        next_follow = time.monotonic() + STANDBY_FOLLOW_S
+                        self._follow()
+                    idle.sleep(STANDBY_POLL_S)
+                else:
+                    idle.sleep(0.05)
+                continue
+            if loop is None:
+                loop = WaitLoop(self, executor, [self.joint_states_input])
             if self.started and self.clock_wall is not None:
                 hold_off = self.clock_wall + (self.next_tick - self.sim_time) - HOLD_OFF_MARGIN_S - time.monotonic()
                 if hold_off > 0.0:
                     loop.sleep(min(hold_off, 0.05))
                     continue
-            if loop.wait(0.05)[0]:
+            if loop.wait(0.05)[0] and self.active:  # (not if the executor, served by the wait, deactivated us)
                 data = self.joint_states_input.take()
                 if data is not None:
                     self._on_joint_states_bytes(data)
@@ -336,9 +469,13 @@ class WbcNode(Node):
         self._observe_clock(self.sim_time)
         if not self.started:
             self._take_seed_inputs()
-            self._take_references()  # refused with a log until seeded, as they arrive
+            if self._takeover:
+                self._follow()  # kept for the takeover, applied once seeded
+            else:
+                self._take_references()  # refused with a log until seeded, as they arrive
             self._try_start()
-            return
+            if not self.started or self.sim_time + 1e-9 < self.next_tick:
+                return  # (a takeover's first tick is now: next_tick is the seed's time)
         if self.sim_time + 1e-9 >= self.next_tick:
             self._take_references()
             # Tick on the robot's clock; if we fell behind (a loaded CPU), skip ahead rather than burst, and
@@ -381,7 +518,66 @@ class WbcNode(Node):
         self.next_tick = self.sim_time + self.dt
         self.last_tick_time = self.sim_time
         self.seed_time = self.sim_time
-        self.get_logger().info(f"seeded q_d from {source}; initial targets = present poses; running")
+        carried = self._carry_over() if self._takeover else ""
+        if carried:
+            self.next_tick = self.sim_time  # a takeover ticks at once: the limbs are waiting for q_d
+        self._takeover = False
+        self.get_logger().info(f"seeded q_d from {source}; "
+                               f"{carried or 'initial targets = present poses'}; running")
+
+    # ------------------------------------------------------------------ standby and takeover
+    def _follow(self) -> None:
+        """A standby's reading: the newest filtered reference of the active IK per task, and the latest reference
+        message of each task (pose or velocity, kept for a takeover)."""
+        if self.joint_states_input is None:
+            return
+        for task, sampled in self._carried_inputs.items():
+            for msg in sampled.queued():
+                self._carried[task] = msg
+        now = time.monotonic()
+        for task, pose_input, velocity_input in self._reference_inputs:
+            for pose in pose_input.queued():
+                self._latest_reference[task] = ("pose", pose, now)
+            for velocity in velocity_input.queued():
+                self._latest_reference[task] = ("velocity", velocity, now)
+
+    def _carry_over(self) -> str:
+        """After seeding, at a takeover (the active IK's filtered references fresh: it was running): the latest
+        reference of each task applies, and the last level is not ramped in again. The filters start from the
+        poses the seeded q_d realises, which are the active IK's last references within its task error (~0.01
+        mm): closer than its latest /cartesian/<task>/current_reference, published at monitor_rate (up to 20 ms of
+        motion old). Returns what was carried (for the log)."""
+        fresh = sorted(task for task, msg in self._carried.items()
+                       if abs(header_seconds(msg) - self.sim_time) <= CARRY_MAX_AGE_S)
+        self._carried.clear()
+        if not fresh:
+            self._latest_reference.clear()
+            return ""
+        stale_after = time.monotonic() - self._param("velocity_timeout_s")
+        for task, (kind, msg, taken) in self._latest_reference.items():
+            if kind == "pose":
+                self._on_reference(task, msg)
+            elif taken >= stale_after:
+                self._on_velocity_reference(task, msg)
+        self._latest_reference.clear()
+        self.ramping = False  # the active IK's last level was at its full gains
+        return f"took over from a running IK ({', '.join(fresh)} referenced): its latest references applied"
+
+    def _on_parameter_event(self, event: ParameterEvent) -> None:
+        """A standby takes the parameters set online on the active IK (another /wbc* node) as its own."""
+        if self.active or event.node == self.get_fully_qualified_name() or not event.node.startswith("/wbc"):
+            return
+        changes = []
+        for msg in list(event.new_parameters) + list(event.changed_parameters):
+            if not self.has_parameter(msg.name) or self.describe_parameter(msg.name).read_only:
+                continue
+            value = Parameter.from_parameter_msg(msg)
+            if value.value != self.get_parameter(msg.name).value:
+                changes.append(value)
+        for change, result in zip(changes, self.set_parameters(changes) if changes else ()):
+            if not result.successful:
+                self.log.warn(f"mirror_{change.name}", f"{event.node}'s {change.name} = {change.value!r} not taken: "
+                              f"{result.reason}")
 
     def _seed(self, joints: np.ndarray, imu_quat) -> None:
         if imu_quat is None:
@@ -635,7 +831,7 @@ class WbcNode(Node):
 
     def close(self):
         self.get_logger().info(f"wbc: {self.ticks} ticks, {self.failures} failed cycles")
-        self._sampler.destroy()
+        self._release()
 
 
 def main(args=None) -> int:

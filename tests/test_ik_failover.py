@@ -1,0 +1,66 @@
+"""The IK as a pair (coman_bringup.ik_supervisor): an active wbc_node and a hot standby; a kill -9 or a SIGSTOP of
+the active one, and the standby takes over within the issue's bounds while the wrist moves on teleop, in the real
+graph (bridge + limbs in lockstep, the supervisor and its two IK processes)."""
+from __future__ import annotations
+
+import os
+import signal
+import time
+
+import numpy as np
+
+from coman_bringup.fault_test import FailoverCycle, IkPair, Limits, failover_cycle, start_graph
+
+LIMITS = Limits()
+
+
+def test_a_killed_active_ik_is_replaced_by_the_standby_within_20ms_and_a_new_standby_follows(graph, fault_run):
+    start_graph(graph, fault_run.rec, standby=True)
+    fault_run.wait_ik_running()
+    fault_run.hold_for(0.5)
+    pair = IkPair(fault_run)
+    rows = [failover_cycle(fault_run, pair, k, FailoverCycle()) for k in range(2)]
+    for r in rows:
+        print(r)
+        assert r["gap_s"] <= LIMITS.failover_gap_s, r  # the limbs never go to holding (setpoint_timeout 0.1 s)
+        assert r["gap_s"] > 0.0, r
+        assert r["standby_ready_s"] <= LIMITS.standby_ready_s, r
+        assert r["pelvis_drop_mm"] < LIMITS.pelvis_drop_mm, r
+        # the wrist keeps moving: its task error after the switch as before it, within 2 mm
+        assert abs(r["r_wrist_error_after_mm"] - r["r_wrist_error_before_mm"]) <= LIMITS.failover_error_mm, r
+        # the standby's first q_d continues the killed IK's last one: no more than a tick's own step apart
+        assert r["jump_rad"] <= max(LIMITS.failover_jump_rad, 1.5 * r["tick_step_before_rad"]), r
+    assert [r["took_over"] for r in rows[1:]] == [r["new_standby"] for r in rows[:-1]]  # each new standby served
+    assert len({r["killed"] for r in rows} | {r["took_over"] for r in rows}) == 3  # names are never reused
+    log = graph.nodes["wbc_supervisor"].log_path.read_text()
+    assert log.count("activated") == 2 and "Traceback" not in log
+
+
+def test_a_paused_active_ik_is_fenced_off_and_never_publishes_again(graph, fault_run):
+    """SIGSTOP: the process lives but is silent; the supervisor declares it dead on the robot's clock, kills it
+    before activating the standby, and the SIGCONT that follows finds no process: the solutions the limbs receive
+    come from one IK at a time (their stamps never go back)."""
+    rec = fault_run.rec
+    start_graph(graph, rec, standby=True)
+    fault_run.wait_ik_running()
+    pair = IkPair(fault_run)
+    active, pid, standby = pair.wait_pair()
+    n_before = len(rec.solution_arrivals)
+    os.kill(pid, signal.SIGSTOP)
+    stopped_wall = time.monotonic()
+    fault_run.event(f"SIGSTOP {active}", mark="stop")
+    fault_run.wait(cond=lambda: any(a > stopped_wall + 0.005 for a in rec.solution_arrivals[n_before:]),
+                   timeout_s=5.0, what="the standby's first solution")
+    new_active, _, _ = pair.wait_pair(exclude=(standby,))
+    assert new_active == standby
+    try:
+        os.kill(pid, signal.SIGCONT)
+        resumed = True
+    except ProcessLookupError:
+        resumed = False
+    assert not resumed, "the paused IK was not killed before the standby took over"
+    fault_run.hold_for(1.0)
+    stamps = rec.array("solution")[n_before:, 0]
+    assert len(stamps) > 50 and np.all(np.diff(stamps) >= 0.0), "solutions from two IKs interleaved"
+    log = graph.nodes["wbc_supervisor"].log_path.read_text()
+    assert f"{active} no /cartesian/solution for" in log and "activated" in log
