@@ -14,12 +14,31 @@ from coman_bringup.fault_test import FailoverCycle, IkPair, Limits, failover_cyc
 LIMITS = Limits()
 
 
+def _parameter(run, node: str, name: str):
+    from rclpy.parameter_client import AsyncParameterClient
+
+    client = AsyncParameterClient(run.rec.node, f"/{node}")
+    assert client.wait_for_services(timeout_sec=10.0)
+    future = client.get_parameters([name])
+    assert run.rec.wait_for(future.done, 10.0)
+    return future.result().values[0].double_value
+
+
 def test_a_killed_active_ik_is_replaced_by_the_standby_within_20ms_and_a_new_standby_follows(graph, fault_run):
+    from coman_bringup.parameter_client import ParameterSetter
+
     start_graph(graph, fault_run.rec, standby=True)
     fault_run.wait_ik_running()
     fault_run.hold_for(0.5)
     pair = IkPair(fault_run)
+    active, _, standby = pair.wait_pair()
+    # a parameter set online on the active IK is the standby's too, and every later IK's
+    assert ParameterSetter(fault_run.rec.node, f"/{active}").set("posture_beta", 0.8) == (True, "")
+    assert fault_run.rec.wait_for(lambda: _parameter(fault_run, standby, "posture_beta") == 0.8, 10.0)
     rows = [failover_cycle(fault_run, pair, k, FailoverCycle()) for k in range(2)]
+    for r in rows:
+        assert _parameter(fault_run, r["new_standby"], "posture_beta") == 0.8, r["new_standby"]
+    assert _parameter(fault_run, rows[-1]["took_over"], "posture_beta") == 0.8
     for r in rows:
         print(r)
         assert r["gap_s"] <= LIMITS.failover_gap_s, r  # the limbs never go to holding (setpoint_timeout 0.1 s)

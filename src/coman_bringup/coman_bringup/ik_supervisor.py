@@ -52,6 +52,7 @@ from coman_ros.run import run_node
 from coman_ros.sampled import InputSampler
 
 NS = 1_000_000_000
+STANDBY_START_AFTER_S = 2.0  # [wall] start the next standby even if the new active IK has not published yet
 STARTING, STANDBY, ACTIVATING, ACTIVE = "starting", "standby", "activating", "active"
 
 
@@ -121,6 +122,7 @@ class IkSupervisor(Node):
         self._since_ns = -1  # solutions stamped at or before this are not the active IK's (the last failover)
         self._last_solution_wall = time.monotonic()  # when the newest solution of the active IK was taken
         self.failovers: list[dict] = []
+        self._standby_due: float | None = None  # wall time of the failover after which a standby is to start
         self.active = self._spawn()
         if self.standby_enabled:
             self.standby = self._spawn()
@@ -184,6 +186,10 @@ class IkSupervisor(Node):
                 self._kill(self.standby)
                 self.standby = self._spawn()
             self._take_inputs()
+            if self._standby_due is not None and (self.last_solution_ns is not None
+                                                  or time.monotonic() - self._standby_due > STANDBY_START_AFTER_S):
+                self._standby_due = None
+                self.standby = self._spawn()
             self._advance(self.active, activate=True)
             self._advance(self.standby, activate=False)
             reason = self._death()
@@ -270,10 +276,12 @@ class IkSupervisor(Node):
             self.get_logger().warning(f"{old.name} {reason}: killed; no standby was ready, {new.name} started")
         self.failovers.append(event)
         self.active, self.last_solution_ns, self._since_ns = new, None, self.robot_ns
-        self.standby = self._spawn() if self.standby_enabled else None
+        # the next standby once the new active IK has published (a Python start-up beside the takeover slowed it)
+        self.standby = None
+        self._standby_due = time.monotonic() if self.standby_enabled else None
 
     def _note_standby_ready(self) -> None:
-        if self.failovers and "standby_ready_wall" not in self.failovers[-1]:
+        if self.failovers and "standby_ready_wall" not in self.failovers[-1] and self._standby_due is None:
             last = self.failovers[-1]
             last["standby_ready_wall"] = time.monotonic()
             self.get_logger().info(f"new standby ready {last['standby_ready_wall'] - last['detected_wall']:.2f} s "

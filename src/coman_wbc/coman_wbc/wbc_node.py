@@ -20,11 +20,11 @@ seeds again from what the limbs hold then); `cleanup` releases what `configure` 
 process. Started plainly (`autostart` true, the default) it configures and activates itself.
 
 Configured but inactive it is a hot standby (coman_bringup.ik_supervisor): it follows what a takeover needs
-without ticking: the active IK's filtered references (/cartesian/<task>/current_reference), the latest reference
-of each task (kept, not applied), and the parameters set online on the active IK (/parameter_events of the other
-/wbc* nodes). Activated while those are fresh (a takeover), it seeds q_d from the limbs' held setpoints, starts its
-reference filters where the active one's were, applies the latest references, and skips the start ramp of the
-last level (the robot is already in the stack's regime): its first solution continues the active one's.
+without ticking: the active IK's newest /cartesian/solution (which the limbs hold), the latest reference of each
+task (kept, not applied), and the parameters set online on the active IK (/parameter_events of the other /wbc*
+nodes). Activated while that solution is fresh (a takeover), it seeds q_d from it, applies the latest
+references, skips the start ramp of the last level (the robot is already in the stack's regime) and ticks at
+once: its first solution continues the active one's. Otherwise it seeds from the limbs' commands, as a restart.
 """
 from __future__ import annotations
 
@@ -84,10 +84,10 @@ REFERENCE_QUEUE = 8
 # takes the newest /joint_states: the IK wakes about once per tick instead of once per joint state.
 HOLD_OFF_MARGIN_S = 0.0015
 # A standby (configured, inactive) serves its executor this often, so an activation is handled within it, and
-# reads what it follows this often (the active IK publishes its filtered references at monitor_rate, 50 Hz).
+# reads what it follows this often (the newest solution; the references, which come at teleop rates).
 STANDBY_POLL_S = 0.005
 STANDBY_FOLLOW_S = 0.02
-# A takeover carries the active IK's filtered references over if its latest one is at most this old (robot time).
+# A takeover seeds from the active IK's last solution if it is at most this old (robot time).
 CARRY_MAX_AGE_S = 0.1
 
 
@@ -127,6 +127,7 @@ class WbcNode(LifecycleNode):
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
         try:
             self._configure()
+            self._follow_solutions(True)
         except Exception as exc:  # noqa: BLE001 - a stack file or back-end that cannot load: say why, stay unconfigured
             self.get_logger().error(f"wbc: configure failed: {exc}")
             self._release()
@@ -137,14 +138,17 @@ class WbcNode(LifecycleNode):
         """Seed again from what the limbs hold now (as a restart does), carrying the active IK's state over if
         this standby followed one (a takeover), then tick and publish."""
         self._follow()
-        self._restart_seeding()
-        self._takeover = bool(self._carried)
+        self._follow_solutions(False)  # (an active IK does not read its own solutions)
+        self._takeover_solution = self._followed_solution
+        self._followed_solution = None
+        self._restart_seeding(seeds=self._takeover_solution is None)
         self.active = True
         self.get_logger().info("wbc: active: seeding q_d from the limbs' setpoints, then publishing")
         return TransitionCallbackReturn.SUCCESS
 
     def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
         self.active = False
+        self._follow_solutions(True)
         self.get_logger().info(f"wbc: inactive after {self.ticks} ticks: not publishing; model, stack and "
                                "subscriptions kept")
         return TransitionCallbackReturn.SUCCESS
@@ -165,15 +169,16 @@ class WbcNode(LifecycleNode):
     def finalized(self) -> bool:
         return self._state_machine.current_state[1] == "finalized"
 
-    def _restart_seeding(self) -> None:
-        """Seed at the next joint state from the limbs' held setpoints (waiting at most seed_timeout_s)."""
+    def _restart_seeding(self, seeds: bool = True) -> None:
+        """Seed at the next joint state from the limbs' held setpoints (waiting at most seed_timeout_s; `seeds`
+        False: a takeover's solution is there, the limbs' commands are subscribed only if it proves stale)."""
         self.started = False
         self.ramping = True
         self.velocity_expiry.clear()
         self.start_wall = time.monotonic()
         self.robot_clock = RobotClock()  # (an inactive IK does not follow the robot's clock)
         self.clock_wall = None
-        if not self._seed_inputs:
+        if seeds and not self._seed_inputs:
             self._subscribe_seeds()
 
     def _release(self) -> None:
@@ -212,12 +217,14 @@ class WbcNode(LifecycleNode):
         self.joint_states_input = self._sampler.subscribe(JointState, "/joint_states", qos, raw=True)
         self._joint_states_decoder = JointStateDecoder()
         self._imu_input = self._sampler.subscribe(Imu, "/imu/data", qos)
-        self._seed_inputs = []
-        self._subscribe_seeds()
-        # what a standby follows for a takeover (read only while inactive; see the module's docstring)
-        self._carried_inputs = {t: self._sampler.subscribe(PoseStamped, f"/cartesian/{t}/current_reference", qos)
-                                for t in CARTESIAN_TOPICS + ("com",)}
-        self._carried: dict[str, PoseStamped] = {}
+        self._seed_inputs = []  # the limbs' commands, subscribed while the IK seeds (activation)
+        # What a standby follows for a takeover (see the module's docstring): the active IK's newest solution
+        # (which the limbs hold: the seed, without the limbs' five 1 kHz command topics on a waiting process),
+        # subscribed while inactive only; the latest reference of each task.
+        self._solution_follow = None
+        self._solution_decoder = JointStateDecoder()
+        self._followed_solution = None  # (stamp [s], q_d of the robot's joints) of the newest one taken
+        self._takeover_solution = None
         self._latest_reference: dict[str, tuple[str, object, float]] = {}  # task -> (kind, message, wall time)
         self._parameter_events = self.create_subscription(ParameterEvent, "/parameter_events",
                                                           self._on_parameter_event, QoSProfile(depth=100))
@@ -237,7 +244,6 @@ class WbcNode(LifecycleNode):
         self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", QoSProfile(depth=10))
         self._publishers_made = [self.solution_pub, *self.current_ref_pubs.values(), *self.error_pubs.values(),
                                  self.com_pub, self.diag_pub]
-        self._takeover = False  # the next seeding carries the active IK's state over
 
         self.started = False
         self.start_wall = time.monotonic()
@@ -469,7 +475,7 @@ class WbcNode(LifecycleNode):
         self._observe_clock(self.sim_time)
         if not self.started:
             self._take_seed_inputs()
-            if self._takeover:
+            if self._takeover_solution is not None:
                 self._follow()  # kept for the takeover, applied once seeded
             else:
                 self._take_references()  # refused with a log until seeded, as they arrive
@@ -499,6 +505,13 @@ class WbcNode(LifecycleNode):
         return None
 
     def _try_start(self):
+        if self._takeover_solution is not None and self.joint_reader.received.all():
+            stamp, q_d = self._takeover_solution
+            self._takeover_solution = None
+            if abs(stamp - self.sim_time) <= CARRY_MAX_AGE_S:  # the active IK was running: take over from it
+                self._start(q_d, "the active IK's last solution (what the limbs hold)", takeover=True)
+                return
+            self._subscribe_seeds()  # a stale solution: seed from the limbs, as a restart does
         seeded_all = bool(self.seed_reader.received.all())
         waited = time.monotonic() - self.start_wall >= self._param("seed_timeout_s")
         if not (seeded_all or waited) or not self.joint_reader.received.all():
@@ -508,6 +521,10 @@ class WbcNode(LifecycleNode):
         joints[seeded] = self.seed_reader.values["position"][seeded]
         source = "the limbs' setpoints" if seeded.all() else \
             f"/joint_states ({int(seeded.sum())} of {len(seeded)} joints from the limbs' setpoints)"
+        self._start(joints, source)
+
+    def _start(self, joints: np.ndarray, source: str, takeover: bool = False) -> None:
+        """Seed q_d from `joints` and run; a takeover carries the latest references over and ticks at once."""
         if self.imu_quat is None:
             self.get_logger().warning("no IMU data: assuming the pelvis is level")
         self._seed(joints, self.imu_quat)
@@ -518,22 +535,37 @@ class WbcNode(LifecycleNode):
         self.next_tick = self.sim_time + self.dt
         self.last_tick_time = self.sim_time
         self.seed_time = self.sim_time
-        carried = self._carry_over() if self._takeover else ""
-        if carried:
+        carried = ""
+        if takeover:
+            carried = self._carry_over()
             self.next_tick = self.sim_time  # a takeover ticks at once: the limbs are waiting for q_d
-        self._takeover = False
+        else:
+            self._latest_reference.clear()
         self.get_logger().info(f"seeded q_d from {source}; "
                                f"{carried or 'initial targets = present poses'}; running")
 
     # ------------------------------------------------------------------ standby and takeover
+    def _follow_solutions(self, on: bool) -> None:
+        if on and self._solution_follow is None:
+            self._solution_follow = self._sampler.subscribe(JointState, "/cartesian/solution", QoSProfile(depth=1),
+                                                            raw=True)
+        elif not on and self._solution_follow is not None:
+            self._sampler.unsubscribe(self._solution_follow)
+            self._solution_follow = None
+
     def _follow(self) -> None:
-        """A standby's reading: the newest filtered reference of the active IK per task, and the latest reference
-        message of each task (pose or velocity, kept for a takeover)."""
+        """A standby's reading: the active IK's newest solution, and the latest reference message of each task
+        (pose or velocity, kept for a takeover)."""
         if self.joint_states_input is None:
             return
-        for task, sampled in self._carried_inputs.items():
-            for msg in sampled.queued():
-                self._carried[task] = msg
+        data = self._solution_follow.take() if self._solution_follow is not None else None
+        if data is not None:
+            try:
+                msg = self._solution_decoder.decode(data)
+            except CdrError:
+                msg = None  # (the limbs log a malformed solution; a takeover then seeds from the limbs)
+            if msg is not None and list(msg.name) == list(self.desc.joint_names) and np.isfinite(msg.position).all():
+                self._followed_solution = (header_seconds(msg), np.array(msg.position))
         now = time.monotonic()
         for task, pose_input, velocity_input in self._reference_inputs:
             for pose in pose_input.queued():
@@ -542,17 +574,12 @@ class WbcNode(LifecycleNode):
                 self._latest_reference[task] = ("velocity", velocity, now)
 
     def _carry_over(self) -> str:
-        """After seeding, at a takeover (the active IK's filtered references fresh: it was running): the latest
-        reference of each task applies, and the last level is not ramped in again. The filters start from the
-        poses the seeded q_d realises, which are the active IK's last references within its task error (~0.01
-        mm): closer than its latest /cartesian/<task>/current_reference, published at monitor_rate (up to 20 ms of
-        motion old). Returns what was carried (for the log)."""
-        fresh = sorted(task for task, msg in self._carried.items()
-                       if abs(header_seconds(msg) - self.sim_time) <= CARRY_MAX_AGE_S)
-        self._carried.clear()
-        if not fresh:
-            self._latest_reference.clear()
-            return ""
+        """After seeding from the active IK's last solution (a takeover): the latest reference of each task
+        applies, and the last level is not ramped in again. The filters start from the poses the seeded q_d
+        realises, which are the active IK's last references within its task error (~0.01 mm): closer than its
+        latest /cartesian/<task>/current_reference, published at monitor_rate (up to 20 ms of motion old).
+        Returns what was carried (for the log)."""
+        applied = sorted(self._latest_reference)
         stale_after = time.monotonic() - self._param("velocity_timeout_s")
         for task, (kind, msg, taken) in self._latest_reference.items():
             if kind == "pose":
@@ -561,7 +588,8 @@ class WbcNode(LifecycleNode):
                 self._on_velocity_reference(task, msg)
         self._latest_reference.clear()
         self.ramping = False  # the active IK's last level was at its full gains
-        return f"took over from a running IK ({', '.join(fresh)} referenced): its latest references applied"
+        return ("took over from a running IK; latest references applied: "
+                + (", ".join(applied) if applied else "none"))
 
     def _on_parameter_event(self, event: ParameterEvent) -> None:
         """A standby takes the parameters set online on the active IK (another /wbc* node) as its own."""
