@@ -138,9 +138,10 @@ class Graph:
     def add_ik_pair(self, ik_params=None, params=None) -> NodeProcess:
         """The IK as an active wbc_node and a hot standby, started and failed over by ik_supervisor (`params` its
         own, `ik_params` given to every IK it starts; their logs beside the others, logs/wbc_<k>.log)."""
-        overrides = " ".join(f"{k}:={_arg(v)}" for k, v in (ik_params or {}).items())
-        return self.add("wbc_supervisor", "ik_supervisor", (), {"log_dir": str(self.run_dir / "logs"),
-                                                                 "ik_parameters": overrides, **(params or {})})
+        own = {"log_dir": str(self.run_dir / "logs"), **(params or {})}
+        if ik_params:  # (an empty `-p name:=` does not parse)
+            own["ik_parameters"] = " ".join(f"{k}:={_arg(v)}" for k, v in ik_params.items())
+        return self.add("wbc_supervisor", "ik_supervisor", (), own)
 
     def process_of(self, name: str) -> str:
         """The process that runs `name`: a limb's host process (its own or the one of all the limbs), or the
