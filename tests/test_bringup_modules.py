@@ -85,3 +85,17 @@ def test_start_robot_adds_the_bridge_five_limbs_and_the_ik_if_asked():
     g = _Graph()
     graph_start.start_robot(g, "paced", limb_processes=True)
     assert g.calls == [("sim_bridge", {"mode": "paced"})] + [("impedance", limb) for limb in LIMBS]
+
+
+def test_the_ik_pair_passes_ik_parameters_only_when_there_are_some(tmp_path):
+    """An empty `-p ik_parameters:=` does not parse (rcl): `coman up --standby` gives none."""
+    from coman_bringup.processes import Graph, node_argv
+
+    graph = Graph(0, tmp_path)
+    calls = []
+    graph.add = lambda name, executable, params_files, params: calls.append((executable, params))
+    graph.add_ik_pair()
+    graph.add_ik_pair({"max_com_velocity": 0.05, "swing_foot.active": False})
+    assert calls[0] == ("ik_supervisor", {"log_dir": str(tmp_path / "logs")})
+    assert calls[1][1]["ik_parameters"] == "max_com_velocity:=0.05 swing_foot.active:=false"
+    assert not any(arg.endswith(":=") for arg in node_argv("ik_supervisor", (), calls[0][1]))
