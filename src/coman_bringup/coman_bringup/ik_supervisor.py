@@ -10,11 +10,11 @@ Detection, two ways, whichever comes first:
 - the active process exits (kill -9, a crash): the supervisor is its parent and polls it every `poll_s` of wall
   time, so that is seen within a poll;
 - /cartesian/solution falls silent for `silence_s` (50 ms) of robot time (the /joint_states stamps) and
-  `silence_wall_s` (0.5 s) of wall time: a paused (SIGSTOP), stuck or partitioned IK whose process still
+  `silence_wall_s` (2 s) of wall time: a paused (SIGSTOP), stuck or partitioned IK whose process still
   exists. Robot time, because a silence matters in the robot's time (the limbs hold the last setpoint with
   qdot_d = 0 after `setpoint_timeout` = 0.1 s of it); wall time too, because a live IK starved of CPU for a
-  moment on these two cores (a new standby's start-up beside it) was measured silent for up to 51 ms of robot
-  time. DDS liveliness was not used: its leases run on wall time only, and a lease short enough for a 20 ms
+  moment on these two cores (a new standby's start-up beside it) was measured silent for up to 99 ms of robot
+  time and over 0.5 s of wall time. DDS liveliness was not used: its leases run on wall time only, and a lease short enough for a 20 ms
   gap would be lost to this VM's scheduling stalls.
 
 Never two active IKs: before the standby is activated, the old process is killed (SIGKILL also ends a stopped
@@ -83,13 +83,14 @@ def _param_arg(param: Parameter) -> str:
 class IkSupervisor(Node):
     def __init__(self):
         super().__init__("wbc_supervisor")
-        # A live IK starved of CPU for a moment (a new standby's start-up beside it) was measured silent for
-        # 13-51 ms of robot time in lockstep (up to ~0.25 s of wall time): a silence counts only once it lasts
-        # both `silence_s` of robot time and `silence_wall_s` of wall time.
+        # A live IK starved of CPU for a moment (a new standby's start-up beside it, in a fresh clone whose
+        # imports also compile) was measured silent for 13-99 ms of robot time in lockstep and over 0.5 s of wall
+        # time: a silence counts only once it lasts both `silence_s` of robot time and `silence_wall_s` of wall
+        # time. A paused IK is then replaced within ~2 s; the limbs hold its last q_d meanwhile.
         self.silence_s = declare(self, "silence_s", 0.05, "robot time without /cartesian/solution after which a "
                                  "live active IK (paused, stuck) is declared dead, if silence_wall_s has passed too "
                                  "[s]", low=0.004, high=1.0)
-        self.silence_wall_s = declare(self, "silence_wall_s", 0.5, "wall time the silence must last too [s]",
+        self.silence_wall_s = declare(self, "silence_wall_s", 2.0, "wall time the silence must last too [s]",
                                       low=0.0, high=10.0)
         self.poll_s = declare(self, "poll_s", 0.002, "how often the active IK's process and the solutions are "
                               "checked [s, wall]", low=0.0005, high=0.1, read_only=True)
