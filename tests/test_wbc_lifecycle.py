@@ -9,32 +9,16 @@ process exits 0).
 from __future__ import annotations
 
 import numpy as np
-import pytest
 from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState, GetState
 
 from coman_bringup.graph_start import start_robot
-from coman_bringup.recorder import Recorder
 from coman_bringup.series import limb_series, wait_sim_time
 from coman_description import LIMBS, load_description
-from test_graph_wbc import Probe
+from test_graph_wbc import Probe, probe, recorder  # noqa: F401 (the fixtures of the graph's IK tests)
 
 DESC = load_description()
 FIRST_SOLUTION_RAD = 5e-4  # README: a (re)started IK's first solution is within 5e-4 rad of the held setpoints
-
-
-@pytest.fixture
-def recorder(graph):
-    rec = Recorder(graph.domain_id)
-    yield rec
-    rec.close()
-
-
-@pytest.fixture
-def probe(graph):
-    p = Probe(graph.domain_id)
-    yield p
-    p.close()
 
 
 class Lifecycle:
