@@ -50,7 +50,11 @@ class Recorder(BackgroundNode):
         self._lock = threading.Lock()
         self.series: dict[str, list] = {}
         self.latest_joint_stamp = -1.0
-        qos = QoSProfile(depth=10)
+        # a deep queue: the recorder shares two cores with the graph, and a test that judges consecutive steps
+        # (the watchdog's 20 ms, a torque ramp) needs the steps a starved moment would otherwise drop (with
+        # depth 10, a CI run's killed-arm test found no two consecutive steps for 130 ms after the kill).
+        # 1 s of the 1 kHz topics, about 1 MB each.
+        qos = QoSProfile(depth=1000)
         self.malformed = 0
         self._decoders = {}  # per topic: the decoder keeps that topic's joint names parsed once
         self._subscribe_raw(JointState, "/joint_states", self._on_joint_states, qos)

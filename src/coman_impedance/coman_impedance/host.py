@@ -87,7 +87,7 @@ class ImpedanceHost:
             msg = self._joint_states_decoder.decode(data)
         except CdrError as err:
             self._take_inputs(None)
-            self._warn.warn("joint_states", f"/joint_states rejected: malformed ({err}); no command for this one")
+            self._warn.warn("joint_states.malformed", f"/joint_states rejected: malformed ({err}); no command for this one")
             return
         self._take_inputs(msg.stamp_ns)
         reason = self._joint_states.read(msg)
@@ -138,7 +138,7 @@ class ImpedanceHost:
         try:
             msg = self._solution_decoder.decode(data)
         except CdrError as err:
-            self._warn.warn("solution", f"/cartesian/solution rejected: malformed ({err}); keeping the last setpoint")
+            self._warn.warn("solution.malformed", f"/cartesian/solution rejected: malformed ({err}); keeping the last setpoint")
             return
         self._each(self._live, lambda node: node.take_solution(msg))
 
@@ -147,7 +147,7 @@ class ImpedanceHost:
         try:
             msg = decode_imu(data)
         except CdrError as err:
-            self._warn.warn("imu", f"/imu/data rejected: malformed ({err}); keeping the last orientation")
+            self._warn.warn("imu.malformed", f"/imu/data rejected: malformed ({err}); keeping the last orientation")
             return None
         self._each(self._live, lambda node: node.take_imu(msg))
         return msg.stamp_ns
@@ -157,7 +157,7 @@ class ImpedanceHost:
         try:
             msg = decode_wrench_stamped(data)
         except CdrError as err:
-            self._warn.warn(f"ft{foot}", f"/ft/{FOOT_FT_SENSORS[FEET[foot]]} rejected: malformed ({err})")
+            self._warn.warn(f"ft{foot}.malformed", f"/ft/{FOOT_FT_SENSORS[FEET[foot]]} rejected: malformed ({err})")
             return None
         self._each(self._legs, lambda node: node.take_foot_wrench(foot, msg))
         return msg.stamp_ns

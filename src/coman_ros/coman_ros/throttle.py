@@ -1,7 +1,8 @@
 """Throttled warnings keyed by input, so a flood of bad input produces a few clear lines per period.
 
 Callers key by input (a topic, a parameter), never by the offending value: a fuzzer sending a new unknown name
-in every message must not get one line per message, nor grow the table of keys.
+in every message must not get one line per message, nor grow the table of keys. Malformed bytes get a key of
+their own per input (`<input>.malformed`): a burst of bad contents must not hide that the wire itself is broken.
 """
 from __future__ import annotations
 

@@ -457,7 +457,7 @@ class WbcNode(LifecycleNode):
         try:
             msg = self._joint_states_decoder.decode(data)
         except CdrError as err:
-            self.log.warn("joint_states", f"/joint_states rejected: malformed ({err})")
+            self.log.warn("joint_states.malformed", f"/joint_states rejected: malformed ({err})")
             return
         self._on_joint_states(msg)
 
