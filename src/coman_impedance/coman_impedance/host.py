@@ -87,7 +87,8 @@ class ImpedanceHost:
             msg = self._joint_states_decoder.decode(data)
         except CdrError as err:
             self._take_inputs(None)
-            self._warn.warn("joint_states.malformed", f"/joint_states rejected: malformed ({err}); no command for this one")
+            self._warn.warn("joint_states.malformed",
+                            f"/joint_states rejected: malformed ({err}); no command for this one")
             return
         self._take_inputs(msg.stamp_ns)
         reason = self._joint_states.read(msg)
@@ -138,7 +139,8 @@ class ImpedanceHost:
         try:
             msg = self._solution_decoder.decode(data)
         except CdrError as err:
-            self._warn.warn("solution.malformed", f"/cartesian/solution rejected: malformed ({err}); keeping the last setpoint")
+            self._warn.warn("solution.malformed",
+                            f"/cartesian/solution rejected: malformed ({err}); keeping the last setpoint")
             return
         self._each(self._live, lambda node: node.take_solution(msg))
 
