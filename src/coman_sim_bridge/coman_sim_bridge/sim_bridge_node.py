@@ -254,7 +254,8 @@ class SimBridge(Node):
             msg = self._decoders[k].decode(data)
         except CdrError as err:
             self._warn.warn(f"command_{limb}.malformed",
-                            f"rejected /impedance/{limb}/command: malformed ({err}); the limb keeps its previous torque")
+                            f"rejected /impedance/{limb}/command: malformed ({err}); the limb keeps its previous "
+                            "torque")
             return
         self._on_command(limb, msg)
 
