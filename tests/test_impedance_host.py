@@ -11,6 +11,7 @@ import pytest
 import rclpy
 
 from coman_description import LIMBS, load_description
+from coman_impedance.controller import LimbGroup
 from coman_impedance.gravity import ContactConsistentGravity
 from coman_impedance.host import GROUP_SAMPLER, ImpedanceHost, host_limbs, parse_limbs
 from coman_impedance.impedance_node import ImpedanceNode
@@ -74,14 +75,14 @@ def _efforts(sent: _Sent) -> np.ndarray:
 def test_five_limbs_in_one_process_command_what_five_processes_would(ros):
     group = host_limbs(LIMBS)
     singles = [ImpedanceHost([ImpedanceNode(f"alone_{limb}", limb=limb, namespace="/impedance_alone",
-                                            gravity=ContactConsistentGravity())]) for limb in LIMBS]
+                                            group=LimbGroup(ContactConsistentGravity()))]) for limb in LIMBS]
     try:
         assert [n.get_fully_qualified_name() for n in group.nodes] == [f"/impedance/{limb}" for limb in LIMBS]
         assert group._sampler._node.get_name() == GROUP_SAMPLER
-        # the legs share one gravity model, the arms and the waist another
-        gravity = {node.controller.limb: node.controller.gravity for node in group.nodes}
-        assert gravity["left_leg"] is gravity["right_leg"] and gravity["waist"] is gravity["left_arm"]
-        assert gravity["left_leg"] is not gravity["waist"]
+        # one group: one gravity model and one law for the five limbs, each limb's arrays views of its arrays
+        shared = group.nodes[0].controller.group
+        assert all(node.controller.group is shared for node in group.nodes)
+        assert all(node.controller.law.stiffness.base is shared.law.stiffness for node in group.nodes)
         grouped = _capture(group)
         alone = {}
         for host in singles:
@@ -91,7 +92,7 @@ def test_five_limbs_in_one_process_command_what_five_processes_would(ros):
         for limb in LIMBS:
             a, b = _efforts(grouped[limb]), _efforts(alone[limb])
             assert len(a) == len(b) == 300, limb
-            # bit for bit: the shared gravity's result is the one each limb would compute alone
+            # bit for bit: the group's gravity (with the legs' stance) and law give what each limb computes alone
             np.testing.assert_array_equal(a, b, err_msg=limb)
             assert np.abs(a).max() > 0.1, limb  # torques, not zeros
         # the legs' torques are the contact-consistent ones (both feet loaded), not the hanging robot's
@@ -114,7 +115,7 @@ def test_a_limb_whose_code_raises_stops_alone_and_says_why(ros, capfd):
         def raises(*_args):
             raise RuntimeError("a bug in the right arm")
 
-        broken.step = raises
+        broken.command = raises
         _feed(group, 5, DESC.home)
         counts = {limb: len(s.data) for limb, s in sent.items()}
         assert counts.pop("right_arm") == 5  # it stopped commanding: the bridge's watchdog damps it

@@ -27,36 +27,88 @@ NO_CONTACT = (False,) * len(FEET)
 MAX_CLOCK_RATE = 5.0
 
 
+class LimbGroup:
+    """The robot-wide arrays of the limbs stepped together on one measured state, and what they share.
+
+    Each limb's gains, setpoint, gravity torques and law torque are views of this group's 29-joint arrays (a
+    limb's joints are one contiguous run of the project's order), so one call computes the gravity torques (one
+    model, with the legs' stance) and one computes the law for all of them: a process hosting five limbs pays
+    the numpy calls once, not five times. A limb alone is a group of one (LimbImpedance.step).
+
+    Only the legs' gravity torques depend on the contacts (the contact Jacobians have no arm or waist columns),
+    so a group without legs skips the contact distribution, and the arms of a group with legs get bit for bit the
+    torques they would get alone.
+    """
+
+    def __init__(self, gravity=None):
+        desc = load_description()
+        self._desc = desc
+        n = desc.n_joints
+        self.gravity = ContactConsistentGravity() if gravity is None else gravity
+        self.law = ImpedanceLaw(np.zeros(n), np.zeros(n), desc.effort_limit)
+        self.q_desired = np.zeros(n)
+        self.qdot_desired = np.zeros(n)
+        self.tau_gravity = np.zeros(n)
+        self._members: set[str] = set()
+
+    def joints_of(self, limb: str) -> slice:
+        """The slice of the group's arrays that is `limb`'s (each limb at most once in a group)."""
+        if limb in self._members:
+            raise ValueError(f"{limb} is in this group already")
+        index = self._desc.limb_index(limb)
+        if not np.array_equal(index, np.arange(index[0], index[0] + len(index))):
+            raise ValueError(f"the joints of {limb} are not contiguous in the robot's joint order")
+        self._members.add(limb)
+        return slice(int(index[0]), int(index[0]) + len(index))
+
+    def compute(self, q_robot: np.ndarray, qdot_robot: np.ndarray, limbs) -> None:
+        """Gravity torques and law torques of `limbs` (LimbImpedance of this group, each `begin`-ed on this
+        state) for the measured joints (29, project order); each limb's `finish` then gives its command."""
+        legs = [limb for limb in limbs if limb.uses_contacts]
+        if any(limb.gravity_compensation for limb in limbs):
+            stance = legs[0].stance.stance_feet if legs else NO_CONTACT  # (the legs read the same F/T samples)
+            np.copyto(self.tau_gravity, self.gravity.compute(q_robot, stance))
+        for limb in limbs:
+            if not limb.gravity_compensation:
+                limb.tau_gravity[:] = 0.0
+        self.law.compute(q_robot, qdot_robot, self.q_desired, self.qdot_desired, self.tau_gravity)
+
+
 class LimbImpedance:
     """tau = Kq (q_d - q) + Kd (qdot_d - qdot) + tau_gravity for the joints of `limb`, saturated.
 
-    Only the legs' gravity torques depend on the contacts (the contact Jacobians have no arm or waist columns),
-    so the other limbs skip the contact distribution: their torques are the same either way.
+    Its arrays are views of a LimbGroup's (`group`: the process's, shared with the other limbs it hosts; default:
+    a group of its own, with `gravity`).
     """
 
     def __init__(self, limb: str, stiffness: Mapping[str, float], damping: Mapping[str, float], *,
                  gravity_compensation: bool = True, contact_force_threshold: float = 40.0,
                  contact_force_hysteresis: float = 20.0, setpoint_timeout_s: float = 0.1, startup_ramp_s: float = 0.2,
-                 gain_ramp_s: float = 0.5, solution_blend_s: float = 0.5, gravity=None, wall_clock=time.monotonic):
+                 gain_ramp_s: float = 0.5, solution_blend_s: float = 0.5, gravity=None, group: LimbGroup | None = None,
+                 wall_clock=time.monotonic):
         """`wall_clock`: seconds of wall time (time.monotonic; a test's fake clock), for the clock's rate bound."""
         desc = load_description()
         self.limb = limb
         self.joint_names = desc.limbs[limb]
         self._index = desc.limb_index(limb)
         self.uses_contacts = limb in LEGS
-        self.gravity = ContactConsistentGravity() if gravity is None else gravity
+        if group is not None and gravity is not None:
+            raise ValueError("a limb of a group uses the group's gravity")
+        self.group = LimbGroup(gravity) if group is None else group
+        self.gravity = self.group.gravity
+        self._joints = joints = self.group.joints_of(limb)
         self.stance = StanceDetector(contact_force_threshold, contact_force_hysteresis)
         self.setpoint = SetpointHold(self.joint_names, desc.joint_names, setpoint_timeout_s,
                                      lower=desc.lower[self._index], upper=desc.upper[self._index],
-                                     velocity_limit=desc.velocity_limit[self._index], blend_s=solution_blend_s)
-        self.law = ImpedanceLaw([stiffness[j] for j in self.joint_names], [damping[j] for j in self.joint_names],
-                                desc.effort_limit[self._index])
+                                     velocity_limit=desc.velocity_limit[self._index], blend_s=solution_blend_s,
+                                     out=(self.group.q_desired[joints], self.group.qdot_desired[joints]))
+        self.law = self.group.law.part(joints)
+        self.law.stiffness[:] = [stiffness[j] for j in self.joint_names]
+        self.law.damping[:] = [damping[j] for j in self.joint_names]
         self.gain_ramp = GainRamp(self.law.stiffness, self.law.damping, gain_ramp_s)
         self.gravity_compensation = bool(gravity_compensation)
         n = len(self.joint_names)
-        self.q = np.zeros(n)
-        self.qdot = np.zeros(n)
-        self.tau_gravity = np.zeros(n)
+        self.tau_gravity = self.group.tau_gravity[joints]
         self.now = 0.0  # the limb's clock: the robot time of the latest joint state it took (s)
         self._wall_clock = wall_clock
         self._clock_wall: float | None = None  # wall time the clock last took a stamp; None: takes the next stamp as is
@@ -122,7 +174,14 @@ class LimbImpedance:
 
     def step(self, q_robot: np.ndarray, qdot_robot: np.ndarray, now: float,
              tau_applied_robot: np.ndarray | None = None) -> np.ndarray:
-        """The limb's torque for the robot's measured joints (29, project order) at robot time `now`.
+        """The limb's torque for the robot's measured joints (29, project order) at robot time `now`, computed
+        alone (the group's other limbs not stepped): `begin`, the group's `compute` for this limb, `finish`."""
+        self.begin(q_robot, now, tau_applied_robot)
+        self.group.compute(q_robot, qdot_robot, (self,))
+        return self.finish()
+
+    def begin(self, q_robot: np.ndarray, now: float, tau_applied_robot: np.ndarray | None = None) -> None:
+        """This limb's part of a step before the law: its clock, setpoint and gains at robot time `now`.
 
         `tau_applied_robot` (29): the torque the joints are getting now (/joint_states effort); the first call
         records it (clipped to the effort limits; NaN read as 0) and the output ramps from it to the law over
@@ -140,19 +199,16 @@ class LimbImpedance:
                 np.take(tau_applied_robot, self._index, out=self._tau_at_start)
                 np.nan_to_num(self._tau_at_start, copy=False, nan=0.0)
                 np.clip(self._tau_at_start, self._lowest, self._effort_limit, out=self._tau_at_start)
-        q_robot.take(self._index, out=self.q)  # (the method: np.take's wrapper costs twice as much per call)
-        qdot_robot.take(self._index, out=self.qdot)
-        self.setpoint.start_from_measured(self.q)
+        if self.setpoint.state == SetpointHold.WAITING:
+            self.setpoint.start_from_measured(q_robot[self._joints])
         self.setpoint.update_time(now)
         self.gain_ramp.update(now)
-        if self.gravity_compensation:
-            stance = self.stance.stance_feet if self.uses_contacts else NO_CONTACT
-            self.gravity.compute(q_robot, stance).take(self._index, out=self.tau_gravity)
-        else:
-            self.tau_gravity[:] = 0.0
-        tau = self.law.compute(self.q, self.qdot, self.setpoint.q_desired, self.setpoint.qdot_desired,
-                               self.tau_gravity)
-        elapsed = now - self._start_time  # >= 0: the clock never goes back without restart()
+
+    def finish(self) -> np.ndarray:
+        """The limb's torque once its group computed the law (`LimbGroup.compute`): the law's, or during the
+        start-up ramp the blend from the torque the joints were getting (an array overwritten by the next step)."""
+        tau = self.law.tau
+        elapsed = self.now - self._start_time  # >= 0: the clock never goes back without restart()
         if elapsed < self.startup_ramp_s:
             s = elapsed / self.startup_ramp_s
             np.multiply(tau, s, out=self._tau)

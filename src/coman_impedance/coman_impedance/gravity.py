@@ -66,6 +66,7 @@ class ContactConsistentGravity:
         self.tau_gravity = np.zeros(len(self.joint_names))
         self.contact_wrenches = np.zeros((len(FEET), 6))
         self.total_weight = pin.computeTotalMass(self.model) * float(np.linalg.norm(self.model.gravity.linear))
+        self._last_imu = None  # the last IMU orientation taken (a rejected one is never kept)
         self._last_q = b""  # the inputs of the last compute (its joint positions' bytes; none yet)
         self._last_stance: tuple | None = None
 
@@ -84,6 +85,8 @@ class ContactConsistentGravity:
     def set_base_orientation(self, imu_orientation) -> str | None:
         """Take the orientation (x, y, z, w) of imu_link in world; returns a reason if it is unusable."""
         x, y, z, w = imu_orientation
+        if (x, y, z, w) == self._last_imu:  # the same sample again (each limb of a process offers it)
+            return None
         norm = math.sqrt(x * x + y * y + z * z + w * w)
         if not math.isfinite(norm) or abs(norm - 1.0) > 0.01:
             return f"IMU orientation is not a unit quaternion (norm {norm:.3g})"
@@ -91,6 +94,7 @@ class ContactConsistentGravity:
         if tuple(self._q[3:7]) != waist:
             self._q[3:7] = waist
             self._last_stance = None  # the last result is not this orientation's
+        self._last_imu = (x, y, z, w)
         return None
 
     @property

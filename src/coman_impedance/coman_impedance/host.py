@@ -8,8 +8,8 @@ Why several limbs in one process (the default of `coman up`, the launch file and
 process and tick, the wake-up and the takes, decoding and checks of /joint_states, the solution, the IMU and two
 F/T samples cost more CPU than the law itself (docs/benchmarks.md: a limb process spent ~1.2 ms per tick, of
 which ~0.45 ms is its Python law), five processes pay them five times, and in lockstep the bridge waits for five
-wake-ups in a row on two cores. In one process they are paid once, and the legs share one contact-consistent
-gravity computation (so do the arms and the waist, whose torques need no contact distribution).
+wake-ups in a row on two cores. In one process they are paid once, and the limbs' controllers are one
+controller.LimbGroup: the gravity torques and the law are computed once per tick for all of them.
 
 The price is a shared fate. A Python exception in one limb's code is contained: logged with its traceback, that
 limb stops commanding (the bridge's watchdog damps it, as for a dead process) and the others go on. A kill -9
@@ -28,8 +28,8 @@ from rclpy.utilities import remove_ros_args
 from sensor_msgs.msg import Imu, JointState
 
 from coman_description.robot import LIMBS, load_description
-from coman_impedance.controller import LEGS
-from coman_impedance.gravity import FEET, ContactConsistentGravity
+from coman_impedance.controller import LimbGroup
+from coman_impedance.gravity import FEET
 from coman_impedance.impedance_node import QOS, SENSOR_QOS, ImpedanceNode
 from coman_impedance.stance import FOOT_FT_SENSORS
 from coman_ros.cdr import CdrError, JointStateDecoder, decode_imu, decode_wrench_stamped
@@ -37,6 +37,7 @@ from coman_ros.joint_state import JointStateReader
 from coman_ros.loop import run_on_input
 from coman_ros.run import run_node
 from coman_ros.sampled import InputSampler
+from coman_ros.stamp import stamp_seconds
 from coman_ros.throttle import ThrottledLogger
 
 NAMESPACE = "/impedance"
@@ -60,6 +61,10 @@ class ImpedanceHost:
         # tuples, replaced (not changed) when a limb fails: a tick's loop goes on over the one it started with
         self._live = tuple(self.nodes)
         self._legs = tuple(node for node in self.nodes if node.controller.uses_contacts)
+        self._controllers = tuple(node.controller for node in self._live)
+        self._group = first.controller.group
+        if any(node.controller.group is not self._group for node in self.nodes):
+            raise ValueError("the hosted limbs must share one LimbGroup (host_limbs)")
         desc = load_description()
         self._joint_states = JointStateReader(desc.joint_names, fields=("position", "velocity", "effort"))
         self._joint_states_decoder = JointStateDecoder()
@@ -96,19 +101,27 @@ class ImpedanceHost:
             self._warn.warn("joint_states", f"/joint_states rejected: {reason}; no command for this one")
             return
         values = self._joint_states.values
-        if not self._isolated:
-            self.nodes[0].step(msg, values)
+        stamp = msg.header.stamp
+        now = stamp_seconds(stamp)
+        self._each(self._live, lambda node: node.begin(now, values))
+        live = self._live
+        if not live:
             return
-        for node in self._live:
-            try:
-                node.step(msg, values)
-            except Exception:  # noqa: BLE001 - contained on purpose, see the module's docstring
+        try:
+            self._group.compute(values["position"], values["velocity"], self._controllers)
+        except Exception:  # noqa: BLE001 - the shared part failed: no limb of the process can command
+            for node in live:
                 self._fail(node)
+            return
+        self._each(live, lambda node: node.command(stamp))
 
     def _fail(self, node: ImpedanceNode) -> None:
         """`node`'s code raised: log it, stop stepping and commanding it (the bridge's watchdog damps its limb)."""
+        if not self._isolated:
+            raise  # (one limb: the process is that limb, its exception is the process's)
         self._live = tuple(n for n in self._live if n is not node)
         self._legs = tuple(n for n in self._legs if n is not node)
+        self._controllers = tuple(n.controller for n in self._live)
         node.get_logger().error(f"{node.controller.limb}: exception in its tick, the limb stops commanding (the "
                                 f"bridge's watchdog damps it; the process's other limbs go on):\n"
                                 f"{traceback.format_exc()}")
@@ -127,9 +140,6 @@ class ImpedanceHost:
 
     def _each(self, nodes, call) -> None:
         for node in nodes:
-            if not self._isolated:
-                call(node)
-                continue
             try:
                 call(node)
             except Exception:  # noqa: BLE001 - contained on purpose, see the module's docstring
@@ -175,11 +185,10 @@ def _take_up_to(sampled, handle, stamp_ns: int | None) -> None:
 
 
 def host_limbs(limbs) -> ImpedanceHost:
-    """The nodes /impedance/<limb> of `limbs` in this process (rclpy initialised): the legs share one gravity
-    model, the other limbs another (their torques need no contact distribution, so they share its result)."""
-    leg_gravity, other_gravity = ContactConsistentGravity(), ContactConsistentGravity()
-    return ImpedanceHost([ImpedanceNode(limb, limb=limb, namespace=NAMESPACE,
-                                        gravity=leg_gravity if limb in LEGS else other_gravity) for limb in limbs])
+    """The nodes /impedance/<limb> of `limbs` in this process (rclpy initialised), on one LimbGroup: one gravity
+    computation and one law for all of them per tick (coman_impedance.controller)."""
+    group = LimbGroup()
+    return ImpedanceHost([ImpedanceNode(limb, limb=limb, namespace=NAMESPACE, group=group) for limb in limbs])
 
 
 def _run(factory, args) -> int:

@@ -41,9 +41,9 @@ class ImpedanceNode(Node):
     ImpedanceHost (coman_impedance.host), which takes and validates them once for every limb it hosts."""
 
     def __init__(self, name: str = "impedance", *, limb: str | None = None, namespace: str | None = None,
-                 gravity=None):
-        """`limb`: given by the host of several limbs (else the parameter `limb`); `gravity`: a
-        ContactConsistentGravity shared with other limbs of the process (else its own)."""
+                 group=None):
+        """`limb`: given by the host of several limbs (else the parameter `limb`); `group`: the
+        controller.LimbGroup of the process's limbs (else one of its own)."""
         super().__init__(name, namespace=namespace,
                          parameter_overrides=None if limb is None else [Parameter("limb", value=limb)])
         self._warn = ThrottledLogger(self.get_logger())
@@ -93,7 +93,7 @@ class ImpedanceNode(Node):
                                         gravity_compensation=gravity_compensation,
                                         contact_force_threshold=threshold, contact_force_hysteresis=hysteresis,
                                         setpoint_timeout_s=timeout, startup_ramp_s=ramp, gain_ramp_s=gain_ramp,
-                                        solution_blend_s=blend, gravity=gravity)
+                                        solution_blend_s=blend, group=group)
         self.add_pre_set_parameters_callback(self._expand_profile)
         self.add_on_set_parameters_callback(self._check_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
@@ -215,14 +215,16 @@ class ImpedanceNode(Node):
             controller.stance.set_threshold(self.get_parameter("contact_force_threshold").value,
                                             self.get_parameter("contact_force_hysteresis").value)
 
-    def step(self, msg, values: dict) -> None:
-        """One validated /joint_states (`msg` its decoded view, `values` its position/velocity/effort in the
-        robot's joint order): the law, then the command, stamped like the joint state."""
-        stamp = msg.header.stamp
-        controller = self.controller
-        now = stamp_seconds(stamp)
+    def begin(self, now: float, values: dict) -> None:
+        """A validated /joint_states at robot time `now` (`values`: its position/velocity/effort in the robot's
+        joint order): the node's clock and the controller's part before the law (the host's group computes it)."""
         self._observe_clock(now)
-        tau = controller.step(values["position"], values["velocity"], now, values["effort"])
+        self.controller.begin(values["position"], now, values["effort"])
+
+    def command(self, stamp) -> None:
+        """After the group's law: the command answering the joint state stamped `stamp`, stamped like it."""
+        controller = self.controller
+        tau = controller.finish()
         if not np.isfinite(tau).all():  # cannot happen with validated inputs; a NaN must never reach a motor
             self._warn.warn("nan", f"non-finite torque {tau.tolist()}; command withheld")
             return

@@ -22,6 +22,14 @@ class ImpedanceLaw:
         self.tau = np.zeros(n)
         self._error = np.zeros(n)
 
+    def part(self, joints: slice) -> ImpedanceLaw:
+        """The law of `joints` of this one, on views of its arrays: gains written into the part are this law's,
+        and this law's `compute` computes the part's torque too (several limbs in one call, controller.LimbGroup)."""
+        part = object.__new__(ImpedanceLaw)
+        for name in ("stiffness", "damping", "effort_limit", "_lowest", "tau", "_error"):
+            setattr(part, name, getattr(self, name)[joints])
+        return part
+
     def compute(self, q, qdot, q_desired, qdot_desired, tau_gravity) -> np.ndarray:
         """The saturated torque (into `tau`, overwritten by the next call)."""
         tau, error = self.tau, self._error

@@ -38,8 +38,10 @@ class SetpointHold:
     WAITING, MEASURED, FOLLOWING, HOLDING = "waiting", "measured", "following", "holding"
 
     def __init__(self, joint_names, robot_joint_names, timeout_s: float, lower=None, upper=None,
-                 velocity_limit=None, blend_s: float = 0.0):
-        """`lower`, `upper`, `velocity_limit`: this limb's joint limits (default: none)."""
+                 velocity_limit=None, blend_s: float = 0.0, out=None):
+        """`lower`, `upper`, `velocity_limit`: this limb's joint limits (default: none); `out`: the arrays
+        (q_desired, qdot_desired) to hold the setpoint in (views of a group's, controller.LimbGroup; default: its
+        own). They are only ever written in place."""
         self.joint_names = tuple(joint_names)
         try:  # a solution names any of the robot's joints; this limb's must all be there
             self._index = JointIndex(self.joint_names, known_names=robot_joint_names)
@@ -50,8 +52,9 @@ class SetpointHold:
         self._lower = np.full(n, -np.inf) if lower is None else np.array(lower, dtype=float)
         self._upper = np.full(n, np.inf) if upper is None else np.array(upper, dtype=float)
         self._velocity_limit = np.full(n, np.inf) if velocity_limit is None else np.array(velocity_limit, dtype=float)
-        self.q_desired = np.zeros(n)
-        self.qdot_desired = np.zeros(n)
+        self.q_desired, self.qdot_desired = (np.zeros(n), np.zeros(n)) if out is None else out
+        if self.q_desired.shape != (n,) or self.qdot_desired.shape != (n,):
+            raise ValueError(f"the setpoint's arrays must have {n} values")
         self.blend_s = float(blend_s)
         self._blend_from = np.zeros(n)
         self._blend_start: float | None = None  # robot time the blend began; None: not blending
