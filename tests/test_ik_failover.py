@@ -51,8 +51,8 @@ def test_a_killed_active_ik_is_replaced_by_the_standby_within_20ms_and_a_new_sta
         assert r["pelvis_drop_mm"] < LIMITS.pelvis_drop_mm, r
         # the wrist keeps moving: its task error after the switch as before it, within 2 mm
         assert abs(r["r_wrist_error_after_mm"] - r["r_wrist_error_before_mm"]) <= LIMITS.failover_error_mm, r
-        # the standby's first q_d continues the killed IK's last one: no more than a tick's own step apart
-        assert r["jump_rad"] <= max(LIMITS.failover_jump_rad, 1.5 * r["tick_step_before_rad"]), r
+        # the standby's first q_d continues the killed IK's motion (its q_d extrapolated to the standby's stamp)
+        assert r["jump_rad"] < 0.5 * r["tick_step_before_rad"], r
     assert [r["took_over"] for r in rows[1:]] == [r["new_standby"] for r in rows[:-1]]  # each new standby served
     assert len({r["killed"] for r in rows} | {r["took_over"] for r in rows}) == 3  # names are never reused
     log = graph.nodes["wbc_supervisor"].log_path.read_text()
@@ -68,11 +68,11 @@ def test_a_paused_active_ik_is_fenced_off_and_never_publishes_again(graph, fault
     fault_run.wait_ik_running()
     pair = IkPair(fault_run)
     active, pid, standby = pair.wait_pair()
-    n_before = len(rec.solution_arrivals)
+    n_before = len(rec.solution_sources)
     os.kill(pid, signal.SIGSTOP)
-    stopped_wall = time.monotonic()
+    stopped_system = time.time()  # the solutions' DDS source timestamps say which IK wrote them
     fault_run.event(f"SIGSTOP {active}", mark="stop")
-    fault_run.wait(cond=lambda: any(a > stopped_wall + 0.005 for a in rec.solution_arrivals[n_before:]),
+    fault_run.wait(cond=lambda: any(s > stopped_system for s in rec.solution_sources[n_before:]),
                    timeout_s=5.0, what="the standby's first solution")
     new_active, _, _ = pair.wait_pair(exclude=(standby,))
     assert new_active == standby

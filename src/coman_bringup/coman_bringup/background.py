@@ -57,5 +57,9 @@ class BackgroundNode:
         if self._thread is not None:
             self._thread.join(timeout=2.0)
             self.executor.shutdown()
+        self.before_destroy()
         self.node.destroy_node()
         rclpy.try_shutdown(context=self.context)
+
+    def before_destroy(self) -> None:
+        """Called once the spinning stopped, before the node is destroyed (default: nothing)."""

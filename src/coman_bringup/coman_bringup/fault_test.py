@@ -226,11 +226,11 @@ class FailoverCycle:
     motion_s: float = 0.4  # teleop motion before the kill (and the task error before it: its last 0.2 s)
     after_s: float = 0.4  # teleop motion after the standby's first solution (task error: 0.2-0.4 s after it)
     wrist_speed: float = 0.02  # [m/s], as a 2 s /cmd_vel of 0.02 m/s, alternating direction per cycle
-    in_flight_s: float = 0.005  # [wall] a solution arriving this soon after the kill may still be the killed IK's
 
 
 class IkPair:
-    """The IKs of the pair as the supervisor runs them: its child processes (names from their command lines) and
+    """The IKs of the pair as the supervisor runs them: its descendant processes named like its IKs (forked from
+    its zygote: /proc/<pid>/comm is the node's name; started as interpreters: `__node:=` on the command line) and
     their lifecycle states, asked through each one's /<name>/get_state service."""
 
     def __init__(self, run: FaultRun):
@@ -239,21 +239,34 @@ class IkPair:
         self._clients = {}
 
     def processes(self) -> dict[str, int]:
-        """{node name: pid} of the supervisor's live wbc_node children."""
-        out = {}
+        """{node name: pid} of the supervisor's live wbc_node processes."""
+        parent, names = {}, {}
         for entry in Path("/proc").iterdir():
             if not entry.name.isdigit():
                 continue
             try:
-                ppid = int((entry / "stat").read_text().rsplit(")", 1)[1].split()[1])
-                if ppid != self.supervisor.pid:
-                    continue
+                stat = (entry / "stat").read_text()
                 argv = (entry / "cmdline").read_bytes().split(b"\0")
-            except (OSError, ValueError, IndexError):
+            except OSError:
                 continue
-            names = [a.decode()[len("__node:="):] for a in argv if a.startswith(b"__node:=")]
-            if names and b"coman_wbc.wbc_node" in argv:
-                out[names[0]] = int(entry.name)
+            pid = int(entry.name)
+            fields = stat.rsplit(")", 1)[1].split()
+            if fields[0] == "Z":  # (a zombie, dead already)
+                continue
+            parent[pid] = int(fields[1])
+            comm = stat[stat.index("(") + 1: stat.rindex(")")]
+            remapped = [a.decode()[len("__node:="):] for a in argv if a.startswith(b"__node:=")]
+            if re.fullmatch(r"wbc_\d+", comm):
+                names[pid] = comm
+            elif remapped and b"coman_wbc.wbc_node" in argv:
+                names[pid] = remapped[0]
+        out = {}
+        for pid, name in names.items():
+            ancestor = parent.get(pid)
+            while ancestor not in (None, 0, 1, self.supervisor.pid):
+                ancestor = parent.get(ancestor)
+            if ancestor == self.supervisor.pid:
+                out[name] = pid
         return out
 
     def states(self, timeout_s: float = 5.0) -> dict[str, tuple[int, str]]:
@@ -293,6 +306,18 @@ def _error_norm_mm(errors: np.ndarray, t0: float, t1: float) -> float:
     return 1e3 * float(np.linalg.norm(errors[sel, 1:4], axis=1).mean()) if sel.any() else np.nan
 
 
+def trajectory_jump(old: np.ndarray, first_new: np.ndarray) -> float:
+    """The jump of q_d across the switch: how far the standby's first q_d is from where the killed IK's q_d would
+    be at its stamp (its last two solutions [t, q_d] extrapolated linearly). While the wrist moves, q_d moves a
+    tick's step per IK tick whoever computes it, so the plain change across the switch is that motion over the
+    gap plus the jump; this is the jump. NaN without two solutions of the old IK."""
+    if len(old) < 2 or old[-1, 0] <= old[-2, 0]:
+        return float("nan")
+    (t_prev, q_prev), (t_last, q_last) = (old[-2, 0], old[-2, 1:]), (old[-1, 0], old[-1, 1:])
+    predicted = q_last + (q_last - q_prev) * (first_new[0] - t_last) / (t_last - t_prev)
+    return float(np.abs(first_new[1:] - predicted).max())
+
+
 def failover_cycle(run: FaultRun, pair: IkPair, k: int, cfg: FailoverCycle) -> dict:
     """Teleop motion, kill -9 of the active IK, the standby's takeover measured, teleop motion after it."""
     rec = run.rec
@@ -301,18 +326,20 @@ def failover_cycle(run: FaultRun, pair: IkPair, k: int, cfg: FailoverCycle) -> d
     run.wait(until=run.now + cfg.motion_s, every=push)
     z0 = run.pelvis_z()
     os.kill(pid, 9)
+    # which IK published a solution: its DDS source timestamp (the publisher's system clock, this machine's),
+    # before or after the kill returned; not when the recorder got to it (a late callback is still the old IK's)
+    killed_system = time.time()
     killed_wall = time.monotonic()
     run.event(f"failover {k + 1}: kill -9 {active}", mark=f"failover_{k}")
     t_kill = run.marks[f"failover_{k}"]
-    arrivals_at_kill = len(rec.solution_arrivals)
-    run.wait(cond=lambda: any(a > killed_wall + cfg.in_flight_s for a in rec.solution_arrivals[arrivals_at_kill:]),
+    at_kill = len(rec.solution_sources)
+    run.wait(cond=lambda: any(s > killed_system for s in rec.solution_sources[at_kill:]),
              every=push, timeout_s=REF_TIMEOUT_S, what=f"a solution of the standby {standby}")
-    solutions, arrivals = rec.array("solution"), np.array(rec.solution_arrivals)
-    n = min(len(solutions), len(arrivals))
-    solutions, arrivals = solutions[:n], arrivals[:n]
-    old = solutions[arrivals <= killed_wall + cfg.in_flight_s]
-    new = solutions[arrivals > killed_wall + cfg.in_flight_s]
-    last_old, first_new = old[np.argmax(old[:, 0])], new[0]
+    solutions, sources = rec.array("solution"), np.array(rec.solution_sources)
+    n = min(len(solutions), len(sources))
+    solutions, sources = solutions[:n], sources[:n]
+    old, new = solutions[sources <= killed_system], solutions[sources > killed_system]
+    last_old, first_new = old[-1], new[0]
     steps_before = np.abs(np.diff(old[-20:, 1:], axis=0)).max(axis=1) if len(old) > 2 else np.array([np.nan])
     run.wait(until=float(first_new[0]) + cfg.after_s, every=push)
     run.wrist_twist(0.0)
@@ -324,7 +351,8 @@ def failover_cycle(run: FaultRun, pair: IkPair, k: int, cfg: FailoverCycle) -> d
     return {
         "cycle": k + 1, "killed": active, "took_over": standby, "new_standby": new_standby,
         "gap_s": float(first_new[0] - last_old[0]),
-        "jump_rad": float(np.abs(first_new[1:] - last_old[1:]).max()),
+        "jump_rad": trajectory_jump(old, first_new),
+        "change_rad": float(np.abs(first_new[1:] - last_old[1:]).max()),
         "tick_step_before_rad": float(np.nanmax(steps_before)),
         "r_wrist_error_before_mm": _error_norm_mm(errors, t_kill - 0.2, t_kill),
         "r_wrist_error_after_mm": _error_norm_mm(errors, float(first_new[0]) + 0.2, float(first_new[0]) + 0.4),
@@ -903,8 +931,11 @@ def _failover_rows(rows, row, failover, limits: Limits) -> None:
     row("killed IK's last q_d -> standby's first, max [ms, robot time]", 1e3 * col["gap_s"].max(),
         f"<= {1e3 * limits.failover_gap_s:g}", col["gap_s"].max() <= limits.failover_gap_s)
     row("  ... median [ms, robot time]", 1e3 * np.median(col["gap_s"]))
-    row("jump of q_d across the switch, max [rad]", col["jump_rad"].max(), f"< {limits.failover_jump_rad:g}",
-        col["jump_rad"].max() < limits.failover_jump_rad)
+    row("jump of q_d across the switch (vs the killed IK's q_d extrapolated), max [rad]", np.nanmax(col["jump_rad"]),
+        f"< {limits.failover_jump_rad:g}", np.nanmax(col["jump_rad"]) < limits.failover_jump_rad)
+    row("  ... median [rad]", np.nanmedian(col["jump_rad"]))
+    row("  (q_d's plain change across the switch: the motion over the gap and the jump, max [rad])",
+        col["change_rad"].max())
     row("  (a tick's step of q_d before the kill, max [rad])", col["tick_step_before_rad"].max())
     change = np.abs(col["r_wrist_error_after_mm"] - col["r_wrist_error_before_mm"])
     row("r_wrist task error after the switch vs before, max change [mm]", np.nanmax(change),
@@ -986,7 +1017,8 @@ def plot_faults(results: dict, run_dir: Path) -> list[Path]:
         axes[0].plot(n, [1e3 * r["gap_s"] for r in c], "o")
         axes[0].axhline(1e3 * Limits.failover_gap_s, color="r", lw=0.8)
         axes[0].set_ylabel("last -> first q_d\n[ms robot]")
-        axes[1].semilogy(n, [r["jump_rad"] for r in c], "o", label="across the switch")
+        axes[1].semilogy(n, [r["jump_rad"] for r in c], "o", label="jump (vs the killed IK's, extrapolated)")
+        axes[1].semilogy(n, [r["change_rad"] for r in c], "x", label="plain change across the switch")
         axes[1].semilogy(n, [r["tick_step_before_rad"] for r in c], "k.", label="a tick's step before")
         axes[1].axhline(Limits.failover_jump_rad, color="r", lw=0.8)
         axes[1].set_ylabel("q_d jump [rad]")

@@ -22,6 +22,11 @@ process, and only the parent can be sure it is gone), so a paused IK that is res
 limbs receive solutions from one process at a time. (If two ever published, the limbs would take the newest
 solution of either, 4 ms apart, each seeded from the same held setpoints: docs/faults.md.)
 
+Start-up: the IK processes are forked from a zygote (coman_bringup.zygote) that imported coman_wbc.wbc_node once,
+before this node initialised rclpy: a new standby skips Python's imports, most of its start-up. If the zygote is
+gone, an IK is started as a new interpreter instead (`python -m coman_wbc.wbc_node`), as the parameter
+`zygote:=false` does for every IK.
+
 Parameters set online on the active IK (its /parameter_events) are kept here and given to every new standby on
 its command line; a standby follows later changes itself. State on /diagnostics (one status per IK: active,
 standby, starting; the failovers so far) and in this node's log.
@@ -51,6 +56,8 @@ from coman_ros.params import declare
 from coman_ros.run import run_node
 from coman_ros.sampled import InputSampler
 
+from coman_bringup.zygote import ForkedProcess, Zygote, ZygoteError
+
 NS = 1_000_000_000
 STANDBY_START_AFTER_S = 2.0  # [wall] start the next standby even if the new active IK has not published yet
 STARTING, STANDBY, ACTIVATING, ACTIVE = "starting", "standby", "activating", "active"
@@ -60,7 +67,7 @@ STARTING, STANDBY, ACTIVATING, ACTIVE = "starting", "standby", "activating", "ac
 class IkProcess:
     """One wbc_node process the supervisor started, and where it is in its lifecycle."""
     name: str
-    proc: subprocess.Popen
+    proc: subprocess.Popen | ForkedProcess
     started_wall: float
     log_path: Path
     state: str = STARTING
@@ -81,8 +88,10 @@ def _param_arg(param: Parameter) -> str:
 
 
 class IkSupervisor(Node):
-    def __init__(self):
+    def __init__(self, zygote: Zygote | None = None):
+        """`zygote`: forks the IK processes (None: each a new interpreter)."""
         super().__init__("wbc_supervisor")
+        self._zygote = zygote
         # A live IK starved of CPU for a moment (a new standby's start-up beside it, in a fresh clone whose
         # imports also compile) was measured silent for 13-99 ms of robot time in lockstep and over 0.5 s of wall
         # time: a silence counts only once it lasts both `silence_s` of robot time and `silence_wall_s` of wall
@@ -102,6 +111,10 @@ class IkSupervisor(Node):
                                        read_only=True)
         self.ik_parameters = declare(self, "ik_parameters", "", "parameters given to every IK, as "
                                      "'name:=value name:=value'", read_only=True).split()
+        if not declare(self, "zygote", True, "fork the IK processes from a process that imported them once (false: "
+                       "a new interpreter each)", read_only=True) and zygote is not None:
+            zygote.close()
+            self._zygote = None
         if not self.params_file:
             from coman_ros.config import config_file
 
@@ -135,19 +148,30 @@ class IkSupervisor(Node):
     def _spawn(self) -> IkProcess:
         self.generation += 1
         name = f"wbc_{self.generation}"
-        argv = [sys.executable, "-m", "coman_wbc.wbc_node", "--ros-args", "-r", f"__node:={name}",
-                "--params-file", self.params_file, "-p", "autostart:=false"]
+        ros_args = ["--ros-args", "-r", f"__node:={name}", "--params-file", self.params_file, "-p", "autostart:=false"]
         for override in self.ik_parameters:
-            argv += ["-p", override]
+            ros_args += ["-p", override]
         for param in self.online.values():
-            argv += ["-p", _param_arg(param)]
+            ros_args += ["-p", _param_arg(param)]
         self.log_dir.mkdir(parents=True, exist_ok=True)
         log_path = self.log_dir / f"{name}.log"
         log = open(log_path, "ab")
-        proc = subprocess.Popen(argv, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
-        ik = IkProcess(name, proc, time.monotonic(), log_path, _log=log)
+        started = time.monotonic()
+        how = "forked from the zygote"
+        try:
+            if self._zygote is None:
+                raise ZygoteError("no zygote")
+            proc = self._zygote.spawn([name, *ros_args], log_path, name)
+        except ZygoteError as err:
+            if self._zygote is not None:
+                self.get_logger().warning(f"{err}: starting {name} as a new interpreter")
+                self._zygote = None
+            proc = subprocess.Popen([sys.executable, "-m", "coman_wbc.wbc_node", *ros_args], stdout=log,
+                                    stderr=subprocess.STDOUT, start_new_session=True)
+            how = "a new interpreter"
+        ik = IkProcess(name, proc, started, log_path, _log=log)
         ik.client = self.create_client(ChangeState, f"/{name}/change_state")
-        self.get_logger().info(f"{name}: started (pid {proc.pid})")
+        self.get_logger().info(f"{name}: started (pid {proc.pid}, {how})")
         return ik
 
     def _kill(self, ik: IkProcess) -> None:
@@ -174,6 +198,8 @@ class IkSupervisor(Node):
                     ik.proc.wait()
             ik._log.close()
         self.get_logger().info(f"supervisor: {len(self.failovers)} failovers")
+        if self._zygote is not None:
+            self._zygote.close()
         self._sampler.destroy()
 
     # ------------------------------------------------------------------ the loop
@@ -248,7 +274,8 @@ class IkSupervisor(Node):
         if ik is None:
             return None
         if not ik.alive():
-            return f"exited with {ik.proc.returncode}"
+            code = ik.proc.returncode
+            return "exited" + ("" if code == -1 and isinstance(ik.proc, ForkedProcess) else f" with {code}")
         if ik.state == ACTIVE and self.last_solution_ns is not None:
             silent = (self.robot_ns - self.last_solution_ns) / NS
             silent_wall = time.monotonic() - self._last_solution_wall
@@ -314,7 +341,9 @@ class IkSupervisor(Node):
 
 
 def main(args=None) -> int:
-    return run_node(IkSupervisor, args, loop=lambda node, executor, stop: node.run(executor, stop))
+    # the zygote first: it must be forked before this process initialises rclpy (and starts DDS threads)
+    zygote = Zygote("coman_wbc.wbc_node")
+    return run_node(lambda: IkSupervisor(zygote), args, loop=lambda node, executor, stop: node.run(executor, stop))
 
 
 if __name__ == "__main__":

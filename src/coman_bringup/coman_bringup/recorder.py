@@ -21,6 +21,7 @@ from std_msgs.msg import Float64MultiArray
 from coman_bringup.background import BackgroundNode
 from coman_description import LIMBS, load_description
 from coman_ros.cdr import CdrError, JointStateDecoder, decode_odometry, decode_wrench_stamped
+from coman_ros.sampled import InputSampler
 from coman_ros.stamp import header_seconds
 
 
@@ -41,7 +42,9 @@ class Recorder(BackgroundNode):
       reference_<task>  [t, x y z, qx qy qz qw] of /cartesian/<task>/current_reference
       diagnostics  [t, ticks, failures, tick_p50_us, tick_p99_us, model_us, qp_us] of the 'wbc: cycle' status
     `latest[key]` keeps the last message of the IK topics (e.g. latest["reference_r_wrist"]);
-    `solution_arrivals` the wall time (time.monotonic) each /cartesian/solution arrived (a restart's start-up time).
+    `solution_arrivals` the wall time (time.monotonic) each /cartesian/solution arrived (a restart's start-up time),
+    `solution_sources` the system time (time.time, s) its publisher wrote it (DDS source timestamp): which IK
+    published a solution, before or after a kill, whenever the recorder gets to it.
     """
 
     def __init__(self, domain_id: int, name: str = "coman_recorder", ik_topics: bool = True):
@@ -67,8 +70,14 @@ class Recorder(BackgroundNode):
             self._subscribe_raw(JointState, f"/impedance/{limb}/command", lambda m, k=limb: self._on_limb(k, m), qos)
         self.latest: dict[str, object] = {}
         self.solution_arrivals: list[float] = []
+        self.solution_sources: list[float] = []
+        self._solution_input = None
         if ik_topics:
-            self._subscribe_raw(JointState, "/cartesian/solution", self._on_solution, qos)
+            # sampled after every spin (coman_ros.sampled), not called back: rclpy's EventsExecutor cannot give a
+            # callback the message's info, whose source timestamp says when (so by whom) a solution was written
+            self._decoders["/cartesian/solution"] = JointStateDecoder()
+            self._sampler = InputSampler(self.node)
+            self._solution_input = self._sampler.subscribe(JointState, "/cartesian/solution", qos, raw=True)
             self.node.create_subscription(PointStamped, "/cartesian/com_position", self._on_com, qos)
             self.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, qos)
             for task in IK_TASK_TOPICS:
@@ -114,12 +123,30 @@ class Recorder(BackgroundNode):
     def _on_limb(self, limb, msg):
         self._append(f"limb_{limb}", np.concatenate(([header_seconds(msg)], msg.position, msg.effort)))
 
-    def _on_solution(self, msg):
+    def before_destroy(self) -> None:
+        if self._solution_input is not None:
+            self._sampler.destroy()
+
+    def after_spin(self) -> None:
+        if self._solution_input is None:
+            return
+        while (taken := self._solution_input.take_with_info()) is not None:
+            data, info = taken
+            try:
+                msg = self._decoders["/cartesian/solution"].decode(data)
+            except CdrError:
+                self.malformed += 1
+                continue
+            self._on_solution(msg, info["source_timestamp"])
+
+    def _on_solution(self, msg, source_ns: int):
         self.latest["solution"] = msg
         if len(msg.position) == self.desc.n_joints:
-            with self._lock:
+            row = np.concatenate(([header_seconds(msg)], msg.position))
+            with self._lock:  # (one lock for the three lists: their rows stay aligned)
                 self.solution_arrivals.append(time.monotonic())
-            self._append("solution", np.concatenate(([header_seconds(msg)], msg.position)))
+                self.solution_sources.append(source_ns * 1e-9)
+                self.series.setdefault("solution", []).append(row)
 
     def _on_com(self, msg: PointStamped):
         p = msg.point

@@ -45,6 +45,12 @@ class SampledInput:
             taken = self.handle.take_message(self._type, self._raw)
         return None if taken is None else taken[0]
 
+    def take_with_info(self):
+        """(the oldest queued message or its bytes, its rmw message info: a dict with `source_timestamp`, the
+        publisher's system time in ns), or None. (rclpy's EventsExecutor cannot give a callback the info.)"""
+        with self.handle:
+            return self.handle.take_message(self._type, self._raw)
+
     def queued(self):
         while True:
             message = self.take()

@@ -17,7 +17,7 @@ import numpy as np
 
 from .config import load_stack
 from .integrator import integrate as _integrate
-from .model import RobotModel
+from .model import BASE_NV, RobotModel
 from .solver import HierarchicalSolver, SolverSettings
 from .stack import Stack
 
@@ -150,6 +150,27 @@ class WholeBodyIK:
     def errors(self) -> dict[str, np.ndarray]:
         """Task-space error e = x - x_ref of every active task at the last solved configuration."""
         return {name: t.error.copy() for name, t in self.stack.tasks.items() if t.active}
+
+    def velocity_with_contacts(self, joint_velocities: np.ndarray, constraint: str = "contacts") -> np.ndarray:
+        """The velocity (pinocchio v) of joint velocities (29, project order) whose base twist keeps the frames of
+        the contact constraint still (least squares), as the stack's contacts make the IK's own qdot; at the last
+        updated configuration. (What another IK's published q_d velocities meant, for a takeover.)"""
+        state, model = self.model.state, self.model
+        v = np.zeros(model.nv)
+        v[model.idx_v] = joint_velocities
+        ids = self.stack.constraint(constraint).frame_ids
+        if ids:
+            jacobian = np.vstack([state.jacobian(fid) for fid in ids])
+            v[:BASE_NV] = -np.linalg.lstsq(jacobian[:, :BASE_NV], jacobian @ v, rcond=None)[0]
+        return v
+
+    def twist(self, name: str, v: np.ndarray) -> np.ndarray | None:
+        """Velocity of a task's frame ([v, w], world axes; a CoM task: its 3-vector) for the velocity `v`; None
+        for a frame tracked relative to another (its reference is not in world)."""
+        task, state = self.stack.task(name), self.model.state
+        if not hasattr(task, "fid"):
+            return state.J_com @ v
+        return None if task.bid is not None else state.jacobian(task.fid) @ v
 
     def pose(self, name: str):
         """Present pose of a Cartesian task's frame at the last updated configuration."""

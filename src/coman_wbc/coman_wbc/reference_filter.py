@@ -40,6 +40,16 @@ class _Axes:
         self.inp.control_interface = ControlInterface.Position
         self.done = True
 
+    def carry(self, velocity, lead_s: float = 0.0) -> None:
+        """Be moving at `velocity` now (e.g. the motion of the reference another IK was tracking, taken over),
+        from `lead_s` behind the position it was reset to, slowing to rest within the limits unless a new target
+        or velocity follows."""
+        velocity = np.asarray(velocity, dtype=float)
+        self.inp.current_position = list(np.asarray(self.inp.current_position) - velocity * lead_s)
+        self.inp.current_velocity = list(velocity)
+        self.inp.current_acceleration = [0.0] * self.n
+        self.target_velocity(np.zeros(self.n))
+
     def rebase(self, position) -> None:
         """Same motion state, positions expressed in a new origin (after re-anchoring the orientation)."""
         self.inp.current_position = list(position)
@@ -118,6 +128,18 @@ class PoseReferenceFilter:
         self.pose = pose.copy()
         self.twist[:] = 0.0
 
+    def carry(self, twist_world, lead_s: float = 0.0) -> None:
+        """Be moving at `twist_world` ([v, w], world frame), `lead_s` of that motion behind the pose it was reset
+        to, as a reference that was already moving (a takeover from another IK, whose last q_d realises its
+        reference one tick ahead): it slows to rest within the limits, unless a set_target or set_velocity that
+        follows starts from this motion."""
+        twist_world = np.asarray(twist_world, dtype=float)
+        self._lin.carry(twist_world[:3], lead_s)
+        self._ang.carry(self._anchor.T @ twist_world[3:], lead_s)
+        self.pose.translation = np.asarray(self._lin.inp.current_position)
+        self.pose.rotation = self._anchor @ pin.exp3(np.asarray(self._ang.inp.current_position))
+        self.twist[:] = twist_world
+
     def _reanchor(self) -> None:
         """Make the current orientation the anchor (rotation vector 0), keeping the angular motion state."""
         self._anchor = self.pose.rotation.copy()
@@ -170,6 +192,12 @@ class PointReferenceFilter:
 
     def set_velocity(self, velocity) -> None:
         self._axes.target_velocity(velocity)
+
+    def carry(self, velocity, lead_s: float = 0.0) -> None:
+        """Be moving at `velocity`, `lead_s` behind the position it was reset to (see PoseReferenceFilter.carry)."""
+        self._axes.carry(velocity, lead_s)
+        self.position[:] = self._axes.inp.current_position
+        self.velocity[:] = velocity
 
     @property
     def moving(self) -> bool:

@@ -223,7 +223,7 @@ class WbcNode(LifecycleNode):
         # subscribed while inactive only; the latest reference of each task.
         self._solution_follow = None
         self._solution_decoder = JointStateDecoder()
-        self._followed_solution = None  # (stamp [s], q_d of the robot's joints) of the newest one taken
+        self._followed_solution = None  # (stamp [s], q_d, qdot_d or None) of the newest one taken
         self._takeover_solution = None
         self._latest_reference: dict[str, tuple[str, object, float]] = {}  # task -> (kind, message, wall time)
         self._parameter_events = self.create_subscription(ParameterEvent, "/parameter_events",
@@ -506,10 +506,10 @@ class WbcNode(LifecycleNode):
 
     def _try_start(self):
         if self._takeover_solution is not None and self.joint_reader.received.all():
-            stamp, q_d = self._takeover_solution
+            stamp, q_d, qdot_d = self._takeover_solution
             self._takeover_solution = None
             if abs(stamp - self.sim_time) <= CARRY_MAX_AGE_S:  # the active IK was running: take over from it
-                self._start(q_d, "the active IK's last solution (what the limbs hold)", takeover=True)
+                self._start(q_d, "the active IK's last solution (what the limbs hold)", takeover=(stamp, qdot_d))
                 return
             self._subscribe_seeds()  # a stale solution: seed from the limbs, as a restart does
         seeded_all = bool(self.seed_reader.received.all())
@@ -523,8 +523,9 @@ class WbcNode(LifecycleNode):
             f"/joint_states ({int(seeded.sum())} of {len(seeded)} joints from the limbs' setpoints)"
         self._start(joints, source)
 
-    def _start(self, joints: np.ndarray, source: str, takeover: bool = False) -> None:
-        """Seed q_d from `joints` and run; a takeover carries the latest references over and ticks at once."""
+    def _start(self, joints: np.ndarray, source: str, takeover: tuple | None = None) -> None:
+        """Seed q_d from `joints` and run. A takeover ((stamp, qdot_d or None) of the active IK's last solution,
+        whose q_d `joints` is) carries its motion and the latest references over, and ticks at once."""
         if self.imu_quat is None:
             self.get_logger().warning("no IMU data: assuming the pelvis is level")
         self._seed(joints, self.imu_quat)
@@ -536,9 +537,15 @@ class WbcNode(LifecycleNode):
         self.last_tick_time = self.sim_time
         self.seed_time = self.sim_time
         carried = ""
-        if takeover:
+        if takeover is not None:
+            stamp, qdot_d = takeover
+            if qdot_d is not None:
+                self._carry_motion(qdot_d)
             carried = self._carry_over()
-            self.next_tick = self.sim_time  # a takeover ticks at once: the limbs are waiting for q_d
+            # a takeover ticks at once (the limbs are waiting for q_d), integrating from the last solution's stamp:
+            # q_d goes on where the active IK's would be now (MAX_TICK_STRETCH bounds that tick as any other)
+            self.next_tick = self.sim_time
+            self.last_tick_time = min(stamp, self.sim_time)
         else:
             self._latest_reference.clear()
         self.get_logger().info(f"seeded q_d from {source}; "
@@ -565,13 +572,30 @@ class WbcNode(LifecycleNode):
             except CdrError:
                 msg = None  # (the limbs log a malformed solution; a takeover then seeds from the limbs)
             if msg is not None and list(msg.name) == list(self.desc.joint_names) and np.isfinite(msg.position).all():
-                self._followed_solution = (header_seconds(msg), np.array(msg.position))
+                velocity = np.array(msg.velocity) if len(msg.velocity) == len(msg.position) else None
+                if velocity is not None and not np.isfinite(velocity).all():
+                    velocity = None
+                self._followed_solution = (header_seconds(msg), np.array(msg.position), velocity)
         now = time.monotonic()
         for task, pose_input, velocity_input in self._reference_inputs:
             for pose in pose_input.queued():
                 self._latest_reference[task] = ("pose", pose, now)
             for velocity in velocity_input.queued():
                 self._latest_reference[task] = ("velocity", velocity, now)
+
+    def _carry_motion(self, qdot_joints: np.ndarray) -> None:
+        """A takeover: each reference filter moves on as the active IK's references were moving (the twist its
+        last q_d's velocities give the task's frame, the base moving as the contacts let it), instead of
+        starting from rest: a wrist moving on teleop keeps its speed through the switch. The seeded q_d realises
+        the reference of the active IK's next tick (a tick's q_d brings the frame to the reference it tracked
+        plus that reference's motion over the tick): each filter starts that tick behind it."""
+        v = self.ik.velocity_with_contacts(qdot_joints)
+        for name, f in self.filters.items():
+            if not self.ik.task(name).active:
+                continue
+            twist = self.ik.twist(name, v)
+            if twist is not None and np.isfinite(twist).all():
+                f.carry(twist, lead_s=self.dt)
 
     def _carry_over(self) -> str:
         """After seeding from the active IK's last solution (a takeover): the latest reference of each task

@@ -52,6 +52,11 @@ class Contact(EqualityConstraint):
         if self.model is not None:
             self._ids = self.model.require(frames=self.frames)
 
+    @property
+    def frame_ids(self) -> list[int]:
+        """The model's ids of the frames in contact (after binding)."""
+        return list(self._ids)
+
     def reset_placements(self) -> None:
         self._placements.clear()
 
