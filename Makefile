@@ -24,7 +24,7 @@ up: $(STAMP)
 	$(BIN)/coman up
 
 test: $(STAMP)
-	$(BIN)/python -m pytest -q tests
+	$(BIN)/python -m pytest -q --durations=15 tests
 
 bench: $(STAMP)
 	$(BIN)/python bench/graph_realtime.py

@@ -59,3 +59,22 @@ def test_a_reordered_name_list_is_mapped_by_name():
         np.testing.assert_array_equal(reader.values[field], v)
     assert reader.read(decoder.decode(_encoded(names, ordered))) is None  # back to the in-order list
     np.testing.assert_array_equal(reader.values["effort"], ordered[2])
+
+
+def test_the_dot_product_finiteness_check_agrees_with_numpys():
+    import array
+    import warnings
+
+    from coman_ros.finite import all_finite
+
+    rng = np.random.default_rng(0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a NaN or inf is an answer, never a warning in a node's log
+        for n in (0, 1, 7, 29, 256, 257, 400):
+            for bad in (None, np.nan, np.inf, -np.inf):
+                values = rng.uniform(-1.0, 1.0, n) * (1e308 if n % 2 else 1.0)  # huge values too
+                if bad is not None and n:
+                    values[rng.integers(n)] = bad
+                expected = bool(np.isfinite(values).all())
+                assert all_finite(values) is expected and all_finite(array.array("d", values)) is expected
+        assert all_finite(np.array([-0.0, 5e-324, -1e308])) and all_finite([])

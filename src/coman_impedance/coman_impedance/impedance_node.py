@@ -27,6 +27,7 @@ from coman_impedance.profiles import NOMINAL, load_profiles
 from coman_impedance.setpoint import SetpointHold
 from coman_impedance.stance import FOOT_FT_SENSORS
 from coman_ros.cdr import JointStateEncoder
+from coman_ros.finite import all_finite
 from coman_ros.params import check_choice, declare
 from coman_ros.robot_clock import RobotClock
 from coman_ros.stamp import stamp_seconds
@@ -225,7 +226,7 @@ class ImpedanceNode(Node):
         """After the group's law: the command answering the joint state stamped `stamp`, stamped like it."""
         controller = self.controller
         tau = controller.finish()
-        if not np.isfinite(tau).all():  # cannot happen with validated inputs; a NaN must never reach a motor
+        if not all_finite(tau):  # cannot happen with validated inputs; a NaN must never reach a motor
             self._warn.warn("nan", f"non-finite torque {tau.tolist()}; command withheld")
             return
         command = self._command

@@ -9,6 +9,7 @@ import numpy as np
 from sensor_msgs.msg import JointState
 
 from coman_description.joint_index import JointIndex
+from coman_ros.finite import all_finite
 
 
 class JointStateReader:
@@ -63,7 +64,7 @@ class JointStateReader:
             data = getattr(msg, f)
             if len(data) != n:
                 return f"{f} has {len(data)} values for {n} names"
-            if not np.isfinite(data).all():
+            if not all_finite(data):
                 return f"{f} contains NaN or inf"
         for f in self.fields:
             np.copyto(self.values[f], getattr(msg, f))

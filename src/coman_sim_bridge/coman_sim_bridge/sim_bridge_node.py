@@ -33,6 +33,7 @@ from sensor_msgs.msg import Imu, JointState
 from coman_description import FT_SENSORS, IMU_FRAME, LIMBS, load_description
 from coman_ros.cdr import (CdrError, ClockEncoder, ImuEncoder, JointStateDecoder, JointStateEncoder,
                            OdometryEncoder, WrenchStampedEncoder)
+from coman_ros.finite import all_finite
 from coman_ros.joint_state import JointStateReader
 from coman_ros.loop import WaitLoop
 from coman_ros.params import check_choice, declare
@@ -308,7 +309,7 @@ class SimBridge(Node):
                 continue
             if len(values) != n:
                 return f"{field} has {len(values)} values for {n} names"
-            if not np.isfinite(values).all():
+            if not all_finite(values):
                 return f"{field} contains NaN or inf"
         return None
 

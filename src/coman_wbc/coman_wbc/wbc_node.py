@@ -540,7 +540,9 @@ class WbcNode(LifecycleNode):
         if takeover is not None:
             stamp, qdot_d = takeover
             if qdot_d is not None:
-                self._carry_motion(qdot_d)
+                # (the span its first tick will integrate: as any tick, at least a quarter and at most MAX_TICK_STRETCH
+                # ticks; see run())
+                self._carry_motion(qdot_d, min(max(self.sim_time - stamp, 0.25 * self.dt), MAX_TICK_STRETCH * self.dt))
             carried = self._carry_over()
             # a takeover ticks at once (the limbs are waiting for q_d), integrating from the last solution's stamp:
             # q_d goes on where the active IK's would be now (MAX_TICK_STRETCH bounds that tick as any other)
@@ -583,19 +585,21 @@ class WbcNode(LifecycleNode):
             for velocity in velocity_input.queued():
                 self._latest_reference[task] = ("velocity", velocity, now)
 
-    def _carry_motion(self, qdot_joints: np.ndarray) -> None:
+    def _carry_motion(self, qdot_joints: np.ndarray, since_s: float) -> None:
         """A takeover: each reference filter moves on as the active IK's references were moving (the twist its
         last q_d's velocities give the task's frame, the base moving as the contacts let it), instead of
-        starting from rest: a wrist moving on teleop keeps its speed through the switch. The seeded q_d realises
-        the reference of the active IK's next tick (a tick's q_d brings the frame to the reference it tracked
-        plus that reference's motion over the tick): each filter starts that tick behind it."""
+        starting from rest: a wrist moving on teleop keeps its speed through the switch. The active IK's q_d
+        stamped `since_s` ago realises the reference of its next tick (a tick brings the frame to the reference
+        it tracked plus that reference's motion over the tick, the feedback having nothing left to correct): so
+        each filter starts `since_s` of its motion behind that pose, and the takeover's first tick, integrating
+        over the same `since_s`, lands where the active IK's q_d would be now."""
         v = self.ik.velocity_with_contacts(qdot_joints)
         for name, f in self.filters.items():
             if not self.ik.task(name).active:
                 continue
             twist = self.ik.twist(name, v)
             if twist is not None and np.isfinite(twist).all():
-                f.carry(twist, lead_s=self.dt)
+                f.carry(twist, lead_s=since_s)
 
     def _carry_over(self) -> str:
         """After seeding from the active IK's last solution (a takeover): the latest reference of each task
