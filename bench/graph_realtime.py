@@ -42,11 +42,13 @@ from coman_bringup.report import FALL_HEIGHT_DROP_M  # noqa: E402  (the demo's r
 ECHO = """
 import rclpy, sys
 from nav_msgs.msg import Odometry
+from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 rclpy.init()
 node = rclpy.create_node("bench_echo")
 node.create_subscription(JointState, "/joint_states", lambda m: None, 10)
-node.create_subscription(Odometry, "/ground_truth/odom", lambda m: None, 10)
+# (best effort: it matches the sensor streams whether their writers are reliable, before 2026-12-20, or not)
+node.create_subscription(Odometry, "/ground_truth/odom", lambda m: None, qos_profile_sensor_data)
 try:
     rclpy.spin(node)
 except BaseException:
@@ -66,6 +68,7 @@ class Probe:
     def __init__(self, domain: int):
         import rclpy
         from nav_msgs.msg import Odometry
+        from rclpy.qos import qos_profile_sensor_data
         from rosgraph_msgs.msg import Clock
 
         from coman_ros.sampled import InputSampler
@@ -75,7 +78,7 @@ class Probe:
         self.node = rclpy.create_node("bench_probe", context=self.context)
         self.sampler = InputSampler(self.node)
         self.clock = self.sampler.subscribe(Clock, "/clock", 1, raw=True)
-        self.odom = self.sampler.subscribe(Odometry, "/ground_truth/odom", 1, raw=True)
+        self.odom = self.sampler.subscribe(Odometry, "/ground_truth/odom", qos_profile_sensor_data, raw=True)
         self.robot_time = -1.0
         self.start_pelvis_z = None
         self.lowest_pelvis_z = float("inf")

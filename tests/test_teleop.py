@@ -184,6 +184,8 @@ class Listener(BackgroundNode):
         from sensor_msgs.msg import JointState
         from std_msgs.msg import String
 
+        from coman_ros.qos import sensor_qos
+
         super().__init__(domain_id, "test_listener")
         node = self.node
         self.got = {t: [] for t in TASKS}
@@ -201,7 +203,7 @@ class Listener(BackgroundNode):
         self.joints, self.odom = [], []
         node.create_subscription(Clock, "/clock", self._on_clock, QoSProfile(depth=1))
         node.create_subscription(JointState, "/joint_states", self._on_joints, QoSProfile(depth=10))
-        node.create_subscription(Odometry, "/ground_truth/odom", self._on_odom, QoSProfile(depth=10))
+        node.create_subscription(Odometry, "/ground_truth/odom", self._on_odom, sensor_qos(depth=10))
         self.cmd = node.create_publisher(Twist, "/cmd_vel", QoSProfile(depth=10))
         self.sel = node.create_publisher(String, "/teleop/select", QoSProfile(depth=10))
         self._Twist, self._String = Twist, String

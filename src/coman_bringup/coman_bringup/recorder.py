@@ -21,6 +21,7 @@ from std_msgs.msg import Float64MultiArray
 from coman_bringup.background import BackgroundNode
 from coman_description import LIMBS, load_description
 from coman_ros.cdr import CdrError, JointStateDecoder, decode_odometry, decode_wrench_stamped
+from coman_ros.qos import sensor_qos
 from coman_ros.sampled import InputSampler
 from coman_ros.stamp import header_seconds
 
@@ -61,11 +62,12 @@ class Recorder(BackgroundNode):
         self.malformed = 0
         self._decoders = {}  # per topic: the decoder keeps that topic's joint names parsed once
         self._subscribe_raw(JointState, "/joint_states", self._on_joint_states, qos)
+        sensors = sensor_qos(depth=1000)  # (coman_ros.qos)
         self.node.create_subscription(Odometry, "/ground_truth/odom", self._decoding(decode_odometry, self._on_odom),
-                                      qos, raw=True)
+                                      sensors, raw=True)
         for ft in ("l_ankle", "r_ankle"):
             self.node.create_subscription(WrenchStamped, f"/ft/{ft}", self._decoding(
-                decode_wrench_stamped, lambda m, k=ft: self._on_ft(k, m)), qos, raw=True)
+                decode_wrench_stamped, lambda m, k=ft: self._on_ft(k, m)), sensors, raw=True)
         for limb in LIMBS:
             self._subscribe_raw(JointState, f"/impedance/{limb}/command", lambda m, k=limb: self._on_limb(k, m), qos)
         self.latest: dict[str, object] = {}

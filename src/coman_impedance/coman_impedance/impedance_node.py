@@ -29,12 +29,13 @@ from coman_impedance.stance import FOOT_FT_SENSORS
 from coman_ros.cdr import JointStateEncoder
 from coman_ros.finite import all_finite
 from coman_ros.params import check_choice, declare
+from coman_ros.qos import sensor_qos
 from coman_ros.robot_clock import RobotClock
 from coman_ros.stamp import stamp_seconds
 from coman_ros.throttle import ThrottledLogger
 
 QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
-SENSOR_QOS = QoSProfile(depth=2, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+SENSOR_QOS = sensor_qos(depth=2)
 
 
 class ImpedanceNode(Node):

@@ -35,6 +35,7 @@ from coman_ros.cdr import (CdrError, ClockEncoder, ImuEncoder, JointStateDecoder
                            OdometryEncoder, WrenchStampedEncoder)
 from coman_ros.finite import all_finite
 from coman_ros.joint_state import JointStateReader
+from coman_ros.qos import sensor_qos
 from coman_ros.loop import WaitLoop
 from coman_ros.params import check_choice, declare
 from coman_ros.run import run_node
@@ -68,9 +69,10 @@ class _Outputs:
         self.odom = OdometryEncoder("world", BASE_BODY)
         self.clock = ClockEncoder()
         self.joint_states_pub = node.create_publisher(JointState, "/joint_states", 1)
-        self.imu_pub = node.create_publisher(Imu, "/imu/data", 1)
-        self.wrench_pubs = {name: node.create_publisher(WrenchStamped, f"/ft/{name}", 1) for name in FT_SENSORS}
-        self.odom_pub = node.create_publisher(Odometry, "/ground_truth/odom", 1)
+        sensors = sensor_qos()  # (coman_ros.qos: best effort, as sensor drivers publish)
+        self.imu_pub = node.create_publisher(Imu, "/imu/data", sensors)
+        self.wrench_pubs = {name: node.create_publisher(WrenchStamped, f"/ft/{name}", sensors) for name in FT_SENSORS}
+        self.odom_pub = node.create_publisher(Odometry, "/ground_truth/odom", sensors)
         self.clock_pub = node.create_publisher(Clock, "/clock", 1)
 
     def publish(self, sim: Simulation, with_clock: bool) -> None:

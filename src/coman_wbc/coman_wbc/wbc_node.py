@@ -48,6 +48,7 @@ from coman_ros.cdr import CdrError, JointStateDecoder, JointStateEncoder
 from coman_ros.joint_state import JointStateReader
 from coman_ros.loop import WaitLoop
 from coman_ros.params import check_choice, declare
+from coman_ros.qos import sensor_qos
 from coman_ros.robot_clock import RobotClock
 from coman_ros.run import run_node
 from coman_ros.sampled import InputSampler
@@ -216,7 +217,7 @@ class WbcNode(LifecycleNode):
         self._sampler = InputSampler(self)
         self.joint_states_input = self._sampler.subscribe(JointState, "/joint_states", qos, raw=True)
         self._joint_states_decoder = JointStateDecoder()
-        self._imu_input = self._sampler.subscribe(Imu, "/imu/data", qos)
+        self._imu_input = self._sampler.subscribe(Imu, "/imu/data", sensor_qos())
         self._seed_inputs = []  # the limbs' commands, subscribed while the IK seeds (activation)
         # What a standby follows for a takeover (see the module's docstring): the active IK's newest solution
         # (which the limbs hold: the seed, without the limbs' five 1 kHz command topics on a waiting process),
