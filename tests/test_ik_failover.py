@@ -94,3 +94,35 @@ def test_a_paused_active_ik_is_fenced_off_and_never_publishes_again(graph, fault
     assert len(stamps) > 50 and np.all(np.diff(stamps) >= 0.0), "solutions from two IKs interleaved"
     log = graph.nodes["wbc_supervisor"].log_path.read_text()
     assert f"{active} no /cartesian/solution for" in log and "activated" in log
+
+
+def test_a_standby_that_never_comes_up_is_replaced_and_a_killed_standby_changes_nothing(graph, fault_run):
+    """A standby killed: another starts at once, the active IK goes on. A standby stopped (SIGSTOP) during its
+    start, so that it never configures: start_timeout_s later the supervisor replaces it, and the pair is whole."""
+    from coman_bringup.fault_test import IK_PARAMS
+    from coman_bringup.graph_start import start_robot
+
+    rec = fault_run.rec
+    start_robot(graph, "lockstep")
+    graph.add_ik_pair(IK_PARAMS, params={"start_timeout_s": 5.0})
+    fault_run.wait_ik_running()
+    pair = IkPair(fault_run)
+    active, _, standby = pair.wait_pair()
+    n_before = len(rec.solution_sources)
+    os.kill(pair.processes()[standby], signal.SIGKILL)
+    stuck = None
+    end = time.monotonic() + 30.0
+    while stuck is None and time.monotonic() < end:  # the next standby, caught before it is configured
+        stuck = next((pid for name, pid in pair.processes().items() if name not in (active, standby)), None)
+        time.sleep(0.01)
+    assert stuck is not None, "no new standby after a standby was killed"
+    os.kill(stuck, signal.SIGSTOP)
+    stuck_name = next(name for name, pid in pair.processes().items() if pid == stuck)
+    new_active, _, replacement = pair.wait_pair(timeout_s=60.0, exclude=(standby, stuck_name))
+    assert new_active == active  # the active IK was never touched
+    assert stuck not in pair.processes().values()  # the stopped one was ended (SIGKILL ends a stopped process)
+    log = graph.nodes["wbc_supervisor"].log_path.read_text()
+    assert f"{stuck_name}: not configured 5 s after its start" in log
+    stamps = rec.array("solution")[n_before:, 0]
+    assert len(stamps) > 20 and np.all(np.diff(stamps) > 0.0)  # the IK published throughout, alone
+    print(f"killed standby {standby}; {stuck_name} stopped in its start and replaced by {replacement}")

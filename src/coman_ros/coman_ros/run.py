@@ -7,6 +7,9 @@ pybind11 call), and an exception there aborts the process ("terminate called aft
 signal only sets `StopRequest.requested`; every loop waits with a bounded timeout and checks it, then the node
 is closed and destroyed in order. A second signal while closing is ignored the same way.
 
+`kill -USR1 <pid>` prints every thread's Python stack to the node's stderr (faulthandler): what a stuck node was
+doing, without stopping it.
+
 Exit: once the node is destroyed and rclpy shut down (which flushes the ROS log file), the process ends with
 os._exit: the interpreter's own teardown (freeing MuJoCo, pinocchio and numpy objects one by one) took 1-2 s on
 these loaded machines, longer than the 2 s a launch gives a node before it escalates, and it is where nanobind
@@ -15,6 +18,7 @@ released what the node started (the video process, the viewer).
 """
 from __future__ import annotations
 
+import faulthandler
 import gc
 import os
 import signal
@@ -81,6 +85,7 @@ def run_node(factory: Callable[[], "rclpy.node.Node"], args=None,
     `factory` may also return a host of several nodes (an object with `nodes`, `context` and `close()`, e.g.
     coman_impedance.host.ImpedanceHost): one executor serves them all, and they are destroyed together."""
     stop = StopRequest().install()
+    faulthandler.register(signal.SIGUSR1, all_threads=True)  # `kill -USR1 <pid>`: a stuck node's stacks, to stderr
     rclpy.init(args=sys.argv if args is None else args, signal_handler_options=SignalHandlerOptions.NO)
     node = executor = None
     try:
