@@ -1,5 +1,6 @@
 """wbc_node as a managed (lifecycle) node, driven through its lifecycle services as `ros2 lifecycle set` drives
-them (lifecycle_msgs/srv/ChangeState, GetState), in the real graph (bridge + limbs, lockstep).
+them (lifecycle_msgs/srv/ChangeState, GetState), in the real graph (bridge + limbs, lockstep). A transition the
+present state does not have is refused, and the node goes on.
 
 Started with autostart:=false it stays unconfigured and publishes nothing; configure makes it inactive (still
 silent); activate seeds q_d from the limbs' held setpoints and publishes; deactivate stops it; a second activate
@@ -57,8 +58,12 @@ def test_lifecycle_transitions_start_stop_and_seed_the_ik_from_the_limbs(graph, 
     assert lifecycle.state() == "unconfigured"
     assert wait_sim_time(recorder, graph, 0.5, timeout_s=120.0)
     assert not probe.solutions, "an unconfigured IK published"
+    # a transition the state does not have (as `ros2 lifecycle set` sends it, by id): refused, nothing changes
+    assert not lifecycle.set(Transition.TRANSITION_ACTIVATE) and lifecycle.state() == "unconfigured"
+    assert graph.status()["wbc"], "the refused transition ended the IK"
 
     assert lifecycle.set(Transition.TRANSITION_CONFIGURE) and lifecycle.state() == "inactive"
+    assert not lifecycle.set(Transition.TRANSITION_CONFIGURE) and lifecycle.state() == "inactive"
     t_configured = recorder.latest_joint_stamp
     assert wait_sim_time(recorder, graph, t_configured + 0.5, timeout_s=120.0)
     assert not probe.solutions, "an inactive IK published"

@@ -43,7 +43,7 @@ from pathlib import Path
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from lifecycle_msgs.msg import Transition
-from lifecycle_msgs.srv import ChangeState, GetState
+from lifecycle_msgs.srv import ChangeState
 from rcl_interfaces.msg import ParameterEvent
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -59,7 +59,6 @@ from coman_ros.sampled import InputSampler
 from coman_bringup.zygote import ForkedProcess, Zygote, ZygoteError
 
 NS = 1_000_000_000
-TRANSITION_ANSWER_S = 2.0  # [wall] a lifecycle transition unanswered this long: ask the IK's state
 STANDBY_START_AFTER_S = 2.0  # [wall] start the next standby even if the new active IK has not published yet
 STARTING, STANDBY, ACTIVATING, ACTIVE = "starting", "standby", "activating", "active"
 
@@ -74,9 +73,6 @@ class IkProcess:
     state: str = STARTING
     client: object = None
     pending: object = None  # the future of a ChangeState request in flight
-    pending_since: float = 0.0  # [wall] when it was sent
-    state_client: object = None
-    state_query: object = None  # the future of a GetState request, for a transition left unanswered
     dumped: bool = False  # its stacks were asked for (a start that did not end)
     ready_wall: float | None = None
     _log: object = field(default=None, repr=False)
@@ -178,7 +174,6 @@ class IkSupervisor(Node):
             how = "a new interpreter"
         ik = IkProcess(name, proc, started, log_path, _log=log)
         ik.client = self.create_client(ChangeState, f"/{name}/change_state")
-        ik.state_client = self.create_client(GetState, f"/{name}/get_state")
         self.get_logger().info(f"{name}: started (pid {proc.pid}, {how})")
         return ik
 
@@ -188,11 +183,9 @@ class IkSupervisor(Node):
         ik.proc.wait()
         ik._log.close()
         self.destroy_client(ik.client)
-        self.destroy_client(ik.state_client)
 
     def _transition(self, ik: IkProcess, transition_id: int) -> None:
         ik.pending = ik.client.call_async(ChangeState.Request(transition=Transition(id=transition_id)))
-        ik.pending_since = time.monotonic()
 
     def close(self) -> None:
         """End the IK processes (SIGTERM: a clean exit, SIGKILL after 3 s)."""
@@ -263,12 +256,9 @@ class IkSupervisor(Node):
                 self._transition(ik, Transition.TRANSITION_CONFIGURE if ik.state == STARTING
                                  else Transition.TRANSITION_ACTIVATE)
             return
-        if ik.pending.done():
-            success = ik.pending.result() is not None and ik.pending.result().success
-        else:
-            success = self._unanswered(ik)
-            if success is None:
-                return
+        if not ik.pending.done():
+            return
+        success = ik.pending.result() is not None and ik.pending.result().success
         ik.pending = None
         if not success:
             self.get_logger().error(f"{ik.name}: lifecycle transition from {ik.state} failed; ending it")
@@ -288,8 +278,9 @@ class IkSupervisor(Node):
     def _stuck(self, ik: IkProcess) -> bool:
         """A standby still not configured `start_timeout_s` after its start: its Python stacks go to its log
         (faulthandler, SIGUSR1), and a second later it is to be replaced. (Once in ~100 forked starts here, a
-        standby's services never became reachable, from the supervisor or anyone: this keeps the pair whole
-        whatever the cause.)"""
+        standby's services never answered, the supervisor's or anyone's; a service's answer can also be lost
+        to discovery. Whatever the cause, this keeps the pair whole. Not a retry of the request: an answer can
+        come seconds late on these loaded cores, and a second configure would then be refused.)"""
         if ik.state != STARTING:
             return False
         age = time.monotonic() - ik.started_wall
@@ -302,35 +293,6 @@ class IkSupervisor(Node):
             ik.dumped = True
             return False
         return age > self.start_timeout_s + 1.0
-
-    def _unanswered(self, ik: IkProcess) -> bool | None:
-        """A transition request still unanswered after TRANSITION_ANSWER_S: the IK's state says whether it was
-        done (True), not received (the request is sent again), or None while that is not known yet. (A service's
-        answer can be lost: a request sent right after the server was discovered may be answered before the
-        server has matched the client's response reader; it happened to one start-up in a 50-cycle run.)"""
-        if time.monotonic() - ik.pending_since < TRANSITION_ANSWER_S:
-            return None
-        if ik.state_query is None:
-            ik.state_query = ik.state_client.call_async(GetState.Request())
-            return None
-        if not ik.state_query.done():
-            if time.monotonic() - ik.pending_since > 3 * TRANSITION_ANSWER_S:
-                ik.state_query = None  # (lost as well: ask again)
-            return None
-        result, ik.state_query = ik.state_query.result(), None
-        label = None if result is None else result.current_state.label
-        done, before = ("inactive", "unconfigured") if ik.state == STARTING else ("active", "inactive")
-        if label not in (done, before):  # (a transition in progress, or no answer: look again later)
-            ik.pending_since = time.monotonic()
-            return None
-        if label == done:
-            self.get_logger().warning(f"{ik.name}: no answer to its lifecycle transition in "
-                                      f"{TRANSITION_ANSWER_S:g} s, but it is {label}: going on")
-            return True
-        self.get_logger().warning(f"{ik.name}: no answer to its lifecycle transition in {TRANSITION_ANSWER_S:g} s "
-                                  f"and it is {label}: sending it again")
-        ik.pending = None
-        return None
 
     def _death(self) -> str | None:
         ik = self.active

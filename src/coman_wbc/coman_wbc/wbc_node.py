@@ -125,6 +125,20 @@ class WbcNode(LifecycleNode):
                                    "(ros2 lifecycle set /wbc configure, then activate)")
 
     # ------------------------------------------------------------------ lifecycle
+    def _LifecycleNodeMixin__change_state(self, transition_id: int) -> TransitionCallbackReturn:
+        """rclpy 7.1.6's LifecycleNode raises out of its change_state service for a transition the present state
+        does not have, when it is asked by id (as `ros2 lifecycle set` and lifecycle managers ask), and the
+        exception ends the process: here such a request is refused with the reason, the state unchanged, as ROS
+        designs it (rclpy's own check, by label, does the same). The name is rclpy's private method as Python
+        mangles it (LifecycleNodeMixin.__change_state): tests/test_wbc_lifecycle.py fails if it stops applying."""
+        available = {t[0]: t[1] for t in self._state_machine.available_transitions}
+        if transition_id not in available:
+            state = self._state_machine.current_state[1]
+            self.get_logger().warning(f"lifecycle transition {transition_id} refused: from {state} the transitions "
+                                      f"are {', '.join(f'{i} ({label})' for i, label in available.items())}")
+            return TransitionCallbackReturn.FAILURE
+        return super()._LifecycleNodeMixin__change_state(transition_id)
+
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
         try:
             self._configure()
