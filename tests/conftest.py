@@ -13,6 +13,12 @@ import pytest
 from coman_bringup.env import apply_to_this_process
 from coman_bringup.processes import Graph
 
+
+def pytest_configure(config):
+    # coman_ros.finite tells NaN and inf by a dot product with zeros, which sets the invalid flag for 0 * inf:
+    # that is its answer, not a warning (its module filter is what a node sees; pytest resets filters per test)
+    config.addinivalue_line("filterwarnings", "ignore:invalid value encountered in dot:RuntimeWarning:coman_ros.finite")
+
 _WORKER = os.environ.get("PYTEST_XDIST_WORKER", "gw0")
 _WORKER_INDEX = int(_WORKER[2:]) if _WORKER.startswith("gw") and _WORKER[2:].isdigit() else 0
 _WORKERS = max(1, int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1")))
