@@ -215,3 +215,29 @@ def test_scene_writes_tf_at_100_hz_equal_to_forward_kinematics_and_the_targets(t
     v = ik.transform.translation
     np.testing.assert_allclose([v.x, v.y, v.z], mid, atol=1e-12)
     assert ik.header.frame_id == "world"
+
+
+def test_scene_ticks_every_10ms_when_the_odometry_comes_steps_after_the_joint_states(tmp_path):
+    """On a loaded machine a step's /ground_truth/odom can reach the recorder after the next steps' joint states:
+    each TF still comes from the state at its tick (the states wait for their odometry), one per 10 ms."""
+    bag = BagWriter(tmp_path / "b")
+    scene = RobotScene(bag)
+    js = JointStateEncoder(DESC.joint_names)
+    np.copyto(js.position, DESC.home)
+    odom = OdometryEncoder("world", "Waist")
+    odom.orientation[3] = 1.0
+    late = []  # odometry messages, delivered three steps late
+    for step in range(0, 101):
+        t_ns = step * 1_000_000
+        js.set_stamp(t_ns)
+        scene.on_message("/joint_states", js.data())
+        odom.set_stamp(t_ns)
+        late.append(odom.data())
+        if len(late) > 3:
+            scene.on_message("/ground_truth/odom", late.pop(0))
+    for data in late:
+        scene.on_message("/ground_truth/odom", data)
+    bag.close()
+    stamps = [msg.transforms[0].header.stamp.sec * 1_000_000_000 + msg.transforms[0].header.stamp.nanosec
+              for _, _, msg in read_messages(tmp_path / "b", topics={"/tf"})]
+    assert stamps == [k * TF_PERIOD_NS for k in range(11)]

@@ -8,7 +8,8 @@ message it records to `RobotScene.on_message`, which writes into the same bag:
 - /tf (tf2_msgs/TFMessage): world -> Waist from /ground_truth/odom and parent -> child of every movable URDF
   joint, by pinocchio's forward kinematics of coman_description's model (RobotTF), for a /joint_states message
   and the /ground_truth/odom of the same stamp. Every 10 ms of robot time (100 Hz, the rate of /clock): the
-  first state (with its odometry) at or after each multiple of 10 ms, so a lost message delays one tick only.
+  first state (with its odometry) at or after each multiple of 10 ms, so a lost message delays one tick only;
+  the states wait for their odometry, which may come steps later on a loaded machine.
   A viewer draws at most ~60 frames/s and the demo's fastest motion (the swing foot's reference, 0.2 m/s)
   moves 2 mm in 10 ms, while a TF per state (1 kHz) would add ~2.9 kB per step of robot time, more than all
   of /joint_states, and ten times the recorder's work.
@@ -333,7 +334,9 @@ class RobotScene:
         self._js = JointStateDecoder()
         self._js_index = None  # (names list, index of each project joint in it)
         self._odom: dict[int, bytes] = {}  # the latest /ground_truth/odom messages by stamp
-        self._pending: tuple[int, bytes] | None = None  # a /joint_states due for a TF, waiting for its odometry
+        # /joint_states due for a TF, waiting for their odometry (stamp -> bytes, the newest 8): the two topics'
+        # messages of one step may arrive in either order, and several steps apart on a loaded machine
+        self._pending: dict[int, bytes] = {}
         self._last_tf_ns: int | None = None
         self._last_state = None  # (base, joints) of the last TF
         self._targets = np.zeros((len(TASKS), 7))
@@ -367,8 +370,11 @@ class RobotScene:
             if self._last_tf_ns is not None and stamp < self._last_tf_ns:
                 self._last_tf_ns = None  # the robot's clock went back (a restarted bridge): start again
                 self._target_ns[:] = -1
+                self._pending.clear()
             if self._last_tf_ns is None or stamp >= (self._last_tf_ns // TF_PERIOD_NS + 1) * TF_PERIOD_NS:
-                self._pending = (stamp, bytes(data))
+                self._pending[stamp] = bytes(data)
+                if len(self._pending) > 8:
+                    del self._pending[min(self._pending)]
                 self._try_tick()
         elif topic == _ODOM:
             stamp = _stamp_of(data)
@@ -391,10 +397,14 @@ class RobotScene:
             self._new_target = True
 
     def _try_tick(self) -> None:
-        if self._pending is None or self._pending[0] not in self._odom:
+        ready = [t for t in self._pending if t in self._odom]
+        if not ready:
             return
-        stamp, js_bytes = self._pending
-        self._pending = None
+        stamp = min(ready)  # the first state of the tick that has its odometry
+        js_bytes = self._pending[stamp]
+        next_tick = (stamp // TF_PERIOD_NS + 1) * TF_PERIOD_NS
+        for t in [t for t in self._pending if t < next_tick]:  # (one TF per tick; later states wait for theirs)
+            del self._pending[t]
         try:
             js = self._js.decode(js_bytes)
             odom = decode_odometry(self._odom[stamp])

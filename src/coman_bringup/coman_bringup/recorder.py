@@ -62,9 +62,9 @@ class Recorder(BackgroundNode):
         self.malformed = 0
         self._decoders = {}  # per topic: the decoder keeps that topic's joint names parsed once
         self._subscribe_raw(JointState, "/joint_states", self._on_joint_states, qos)
-        sensors = sensor_qos(depth=1000)  # (coman_ros.qos)
+        sensors = sensor_qos(depth=1000)  # (coman_ros.qos: the IMU and the F/T)
         self.node.create_subscription(Odometry, "/ground_truth/odom", self._decoding(decode_odometry, self._on_odom),
-                                      sensors, raw=True)
+                                      qos, raw=True)
         for ft in ("l_ankle", "r_ankle"):
             self.node.create_subscription(WrenchStamped, f"/ft/{ft}", self._decoding(
                 decode_wrench_stamped, lambda m, k=ft: self._on_ft(k, m)), sensors, raw=True)

@@ -72,7 +72,8 @@ class _Outputs:
         sensors = sensor_qos()  # (coman_ros.qos: best effort, as sensor drivers publish)
         self.imu_pub = node.create_publisher(Imu, "/imu/data", sensors)
         self.wrench_pubs = {name: node.create_publisher(WrenchStamped, f"/ft/{name}", sensors) for name in FT_SENSORS}
-        self.odom_pub = node.create_publisher(Odometry, "/ground_truth/odom", sensors)
+        # the ground truth stays reliable: it is for evaluation (bags, recorders), which want every sample
+        self.odom_pub = node.create_publisher(Odometry, "/ground_truth/odom", 1)
         self.clock_pub = node.create_publisher(Clock, "/clock", 1)
 
     def publish(self, sim: Simulation, with_clock: bool) -> None:
