@@ -215,7 +215,7 @@ def test_demo_bag_shows_the_robot_in_3d_one_tf_tree_its_forward_kinematics_and_t
     /task_targets at the IK's references, in ik_world where the robot's frames are."""
     import pinocchio as pin
 
-    from coman_bringup.bag_scene import TASKS, TF_PERIOD_NS
+    from coman_bringup.bag_scene import TARGET_STALE_NS, TASKS, TF_PERIOD_NS
     from coman_description import build_pinocchio_model, model_joint_index, urdf_path
 
     topics = bag_info(demo.bag)["topics"]
@@ -353,7 +353,15 @@ def test_demo_bag_shows_the_robot_in_3d_one_tf_tree_its_forward_kinematics_and_t
         assert not [t for t in shown[task] if m["kill"] + 0.25 < t < m["restart"]], task  # the IK is down
         assert len(offsets[task]) > 20 and np.median(offsets[task]) < 3e-3, (task, np.median(offsets[task]))
     assert any(m["lifted"] <= t <= m["down"] for t in shown["l_sole"])
-    assert all(m["swing"] - 0.05 <= t <= m["swing_end"] + 0.25 for t in shown["l_sole"])
+    # the swing foot's marker only around the swing: the IK publishes its reference while it is the swing foot
+    # (until the parameter change that ends the swing took effect: some ms of robot time after the scenario
+    # asked, more on a loaded machine), and a marker goes TARGET_STALE_NS after its task's last reference, at a
+    # /tf tick
+    sole_refs = [r * 1e-9 for r, _ in refs["l_sole"]]
+    assert sole_refs and m["swing"] - 0.05 <= min(sole_refs) and max(sole_refs) <= m["swing_end"] + 0.25, \
+        (m["swing"], m["swing_end"], min(sole_refs), max(sole_refs))
+    last_shown = max(sole_refs) + (TARGET_STALE_NS + 2 * TF_PERIOD_NS) * 1e-9
+    assert all(m["swing"] - 0.05 <= t <= last_shown for t in shown["l_sole"]), (max(shown["l_sole"]), last_shown)
     assert not shown["r_sole"]  # the right foot stays the stance foot
 
 

@@ -146,10 +146,21 @@ def test_killed_arm_goes_on_damping_within_20ms_and_restart_resumes_without_torq
     assert excursion > 0.1  # the ramp has something to spread
     assert slope <= 1.5 * (excursion / ramp_ticks + law_rate), (slope, excursion / ramp_ticks, law_rate)
     # the joints get those commands: between two samples one tick apart the applied torque moves by at most the
-    # commands' slope times the ticks between the two commands applied, at most the largest spacing of the
-    # recorded commands (the node or the recorder may skip states; 2-8 ticks measured)
-    spacing = max(1.0, float(np.diff(c_t[c_t <= c_t[0] + 0.5]).max()) / 0.001)
-    assert torque_steps <= slope * spacing + 1e-9, (torque_steps, slope, spacing)
+    # commands' slope times the ticks between the two commands applied. Which command a step applied is known
+    # exactly: its torques are that command's (the bridge applies the newest it has; a limb that answered after
+    # the lockstep timeout has its previous command applied once more, and the next step then spans two ticks)
+    command_of = {tuple(effort): stamp for stamp, effort in zip(c_t, c_tau)}
+    tau_w = tau[window][:, arm]
+    applied = [command_of.get(tuple(row)) for row in tau_w]
+    per_tick = []
+    for k in range(len(t_w) - 1):
+        a, b = applied[k], applied[k + 1]
+        if a is None or b is None or abs(t_w[k + 1] - t_w[k] - 0.001) > 1e-6:
+            continue
+        ticks = max(1.0, round((b - a) / 0.001))
+        per_tick.append(float(np.abs(tau_w[k + 1] - tau_w[k]).max()) / ticks)
+    assert len(per_tick) > 100, len(per_tick)  # enough steps whose commands are known
+    assert max(per_tick) <= slope + 1e-9, (max(per_tick), slope)
     summary = stand_summary(recorder, wall_time_s=1.0)
     assert summary["fell"] is False and summary["pelvis_height_drop_mm"] < 10.0
 

@@ -41,6 +41,9 @@ import numpy as np
 from coman_ros.cdr import ENCAPSULATION, CdrError, JointStateDecoder, decode_odometry
 
 TF_PERIOD_NS = 10_000_000  # a /tf every 10 ms of robot time (100 Hz)
+# how many steps /joint_states and /ground_truth/odom may arrive apart and still be paired: at the start of a
+# recording, as its subscriptions are matched one by one, a fresh clone's demo bag had them >8 steps apart
+REORDER_STEPS = 64
 TARGET_STALE_NS = 200_000_000  # a task target not refreshed for this long is deleted (IK: 50 Hz)
 WORLD, IK_WORLD, BASE = "world", "ik_world", "Waist"
 TF_TOPIC, TF_STATIC_TOPIC, TARGETS_TOPIC = "/tf", "/tf_static", "/task_targets"
@@ -334,8 +337,8 @@ class RobotScene:
         self._js = JointStateDecoder()
         self._js_index = None  # (names list, index of each project joint in it)
         self._odom: dict[int, bytes] = {}  # the latest /ground_truth/odom messages by stamp
-        # /joint_states due for a TF, waiting for their odometry (stamp -> bytes, the newest 8): the two topics'
-        # messages of one step may arrive in either order, and several steps apart on a loaded machine
+        # /joint_states due for a TF, waiting for their odometry (stamp -> bytes, the newest REORDER_STEPS): the
+        # two topics' messages of one step may arrive in either order, and many steps apart on a loaded machine
         self._pending: dict[int, bytes] = {}
         self._last_tf_ns: int | None = None
         self._last_state = None  # (base, joints) of the last TF
@@ -373,7 +376,7 @@ class RobotScene:
                 self._pending.clear()
             if self._last_tf_ns is None or stamp >= (self._last_tf_ns // TF_PERIOD_NS + 1) * TF_PERIOD_NS:
                 self._pending[stamp] = bytes(data)
-                if len(self._pending) > 8:
+                if len(self._pending) > REORDER_STEPS:
                     del self._pending[min(self._pending)]
                 self._try_tick()
         elif topic == _ODOM:
@@ -381,7 +384,7 @@ class RobotScene:
             if stamp is None:
                 return
             self._odom[stamp] = bytes(data)
-            if len(self._odom) > 8:
+            if len(self._odom) > REORDER_STEPS:
                 del self._odom[min(self._odom)]
             self._try_tick()
         elif topic in REFERENCE_TOPICS:
