@@ -54,22 +54,24 @@ class Recorder(BackgroundNode):
         self._lock = threading.Lock()
         self.series: dict[str, list] = {}
         self.latest_joint_stamp = -1.0
-        # a deep queue: the recorder shares two cores with the graph, and a test that judges consecutive steps
-        # (the watchdog's 20 ms, a torque ramp) needs the steps a starved moment would otherwise drop (with
-        # depth 10, a CI run's killed-arm test found no two consecutive steps for 130 ms after the kill).
-        # 1 s of the 1 kHz topics, about 1 MB each.
-        qos = QoSProfile(depth=1000)
+        # /joint_states and the limbs' commands in a deep queue: the recorder shares two cores with the graph, and
+        # a test that judges consecutive steps (the watchdog's 20 ms, a torque ramp) needs the steps a starved
+        # moment would otherwise drop (with depth 10, a CI run's killed-arm test found no two consecutive steps
+        # for 130 ms after the kill): 1 s of them, about 1 MB each. The other topics keep a short one: taking
+        # every message of every 1 kHz topic cost the graph CPU its IK then lacked (a fresh clone's test).
+        deep = QoSProfile(depth=1000)
+        qos = QoSProfile(depth=10)
         self.malformed = 0
         self._decoders = {}  # per topic: the decoder keeps that topic's joint names parsed once
-        self._subscribe_raw(JointState, "/joint_states", self._on_joint_states, qos)
-        sensors = sensor_qos(depth=1000)  # (coman_ros.qos: the IMU and the F/T)
+        self._subscribe_raw(JointState, "/joint_states", self._on_joint_states, deep)
+        sensors = sensor_qos(depth=10)  # (coman_ros.qos: the IMU and the F/T)
         self.node.create_subscription(Odometry, "/ground_truth/odom", self._decoding(decode_odometry, self._on_odom),
                                       qos, raw=True)
         for ft in ("l_ankle", "r_ankle"):
             self.node.create_subscription(WrenchStamped, f"/ft/{ft}", self._decoding(
                 decode_wrench_stamped, lambda m, k=ft: self._on_ft(k, m)), sensors, raw=True)
         for limb in LIMBS:
-            self._subscribe_raw(JointState, f"/impedance/{limb}/command", lambda m, k=limb: self._on_limb(k, m), qos)
+            self._subscribe_raw(JointState, f"/impedance/{limb}/command", lambda m, k=limb: self._on_limb(k, m), deep)
         self.latest: dict[str, object] = {}
         self.solution_arrivals: list[float] = []
         self.solution_sources: list[float] = []
