@@ -64,9 +64,12 @@ class LimbGroup:
     def compute(self, q_robot: np.ndarray, qdot_robot: np.ndarray, limbs) -> None:
         """Gravity torques and law torques of `limbs` (LimbImpedance of this group, each `begin`-ed on this
         state) for the measured joints (29, project order); each limb's `finish` then gives its command."""
-        legs = [limb for limb in limbs if limb.uses_contacts]
-        if any(limb.gravity_compensation for limb in limbs):
-            stance = legs[0].stance.stance_feet if legs else NO_CONTACT  # (the legs read the same F/T samples)
+        stance, compensated = NO_CONTACT, False
+        for limb in limbs:  # (no list per tick: the first leg's stance; the legs read the same F/T samples)
+            compensated = compensated or limb.gravity_compensation
+            if limb.uses_contacts and stance is NO_CONTACT:
+                stance = limb.stance.stance_feet
+        if compensated:
             np.copyto(self.tau_gravity, self.gravity.compute(q_robot, stance))
         for limb in limbs:
             if not limb.gravity_compensation:
