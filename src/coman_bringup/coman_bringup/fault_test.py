@@ -132,12 +132,13 @@ class FaultRun(Demo):
         return float(self.rec.array("odom")[-1, 3])
 
 
-def start_graph(graph, rec, ik: bool = True, limb_processes: bool = False, standby: bool = False):
-    """The robot (bridge + five impedance nodes, lockstep; with `limb_processes` a process per limb) and the IK
+def start_graph(graph, rec, ik: bool = True, limb_processes: bool = False, standby: bool = False,
+                mode: str = "lockstep"):
+    """The robot (bridge in `mode` + five impedance nodes; with `limb_processes` a process per limb) and the IK
     (with `standby`: the pair of ik_supervisor), running."""
     from coman_bringup.graph_start import start_robot
 
-    start_robot(graph, "lockstep", ik=ik, ik_params=IK_PARAMS, limb_processes=limb_processes, standby=standby)
+    start_robot(graph, mode, ik=ik, ik_params=IK_PARAMS, limb_processes=limb_processes, standby=standby)
     if not rec.wait_for(lambda: rec.latest_joint_stamp > 0.0 or not all(graph.status().values()), 120.0) \
             or rec.latest_joint_stamp <= 0.0:
         raise DemoError(f"the simulation did not start; see {graph.run_dir / 'logs'}")
@@ -269,14 +270,19 @@ class IkPair:
                 out[name] = pid
         return out
 
+    def client(self, name: str):
+        from lifecycle_msgs.srv import GetState
+
+        return self._clients.get(name) or self._clients.setdefault(
+            name, self.run.rec.node.create_client(GetState, f"/{name}/get_state"))
+
     def states(self, timeout_s: float = 5.0) -> dict[str, tuple[int, str]]:
         """{name: (pid, lifecycle state)}; a process whose service does not answer in time: 'starting'."""
         from lifecycle_msgs.srv import GetState
 
-        node, out = self.run.rec.node, {}
+        out = {}
         for name, pid in self.processes().items():
-            client = self._clients.get(name) or self._clients.setdefault(
-                name, node.create_client(GetState, f"/{name}/get_state"))
+            client = self.client(name)
             state = "starting"
             if client.wait_for_service(timeout_sec=0.5):
                 future = client.call_async(GetState.Request())
@@ -299,6 +305,38 @@ class IkPair:
                 return active[0][0], active[0][1], standby[0]
             self.run.wait(until=self.run.now + 0.05)
         raise DemoError(f"no active IK and standby within {timeout_s:g} s: {self.states()}")
+
+
+class StandbyWatch:
+    """When a new standby is first seen ready, polled without blocking (the teleop motion goes on meanwhile): the
+    wall time at which an IK process of the supervisor other than `known` first answers its own get_state with
+    'inactive' (configured, not active). The IK's own answer, not the supervisor's word; the resolution is
+    `period_s`, plus this process's discovery of the new service."""
+
+    def __init__(self, pair: IkPair, known, period_s: float = 0.05):
+        self.pair, self.known, self.period_s = pair, set(known), period_s
+        self.ready_wall: float | None = None
+        self._name = self._future = None
+        self._next = 0.0
+
+    def poll(self) -> None:
+        from lifecycle_msgs.srv import GetState
+
+        now = time.monotonic()
+        if self.ready_wall is not None or now < self._next:
+            return
+        self._next = now + self.period_s
+        if self._future is not None:
+            if not self._future.done():
+                return
+            result, self._future = self._future.result(), None
+            if result is not None and result.current_state.label == "inactive":
+                self.ready_wall = now
+                return
+        if self._name is None:
+            self._name = next((n for n in self.pair.processes() if n not in self.known), None)
+        if self._name is not None and self.pair.client(self._name).service_is_ready():
+            self._future = self.pair.client(self._name).call_async(GetState.Request())
 
 
 def _error_norm_mm(errors: np.ndarray, t0: float, t1: float) -> float:
@@ -341,16 +379,30 @@ def failover_cycle(run: FaultRun, pair: IkPair, k: int, cfg: FailoverCycle) -> d
     old, new = solutions[sources <= killed_system], solutions[sources > killed_system]
     last_old, first_new = old[-1], new[0]
     steps_before = np.abs(np.diff(old[-20:, 1:], axis=0)).max(axis=1) if len(old) > 2 else np.array([np.nan])
-    run.wait(until=float(first_new[0]) + cfg.after_s, every=push)
+    watch = StandbyWatch(pair, known=(active, standby))
+
+    def push_and_watch(now):
+        push(now)
+        watch.poll()
+
+    run.wait(until=float(first_new[0]) + cfg.after_s, every=push_and_watch)
     run.wrist_twist(0.0)
+    end = time.monotonic() + 60.0
+    while watch.ready_wall is None and time.monotonic() < end:
+        watch.poll()
+        run.wait(until=run.now + 0.01)
     _, _, new_standby = pair.wait_pair(timeout_s=60.0, exclude=(standby,))
-    ready_s = time.monotonic() - killed_wall
+    ready_s = (watch.ready_wall or time.monotonic()) - killed_wall
     errors = rec.array("error_r_wrist")
     odom = rec.array("odom")
     odom = odom[odom[:, 0] >= t_kill - cfg.motion_s]
     return {
         "cycle": k + 1, "killed": active, "took_over": standby, "new_standby": new_standby,
         "gap_s": float(first_new[0] - last_old[0]),
+        # the gap's two parts (robot time, the kill's as the recorder saw it): the killed IK's silence when it was
+        # killed (a tick late on a loaded machine), and the kill to the standby's first solution (the takeover)
+        "silent_at_kill_s": float(t_kill - last_old[0]),
+        "takeover_s": float(first_new[0] - t_kill),
         "jump_rad": trajectory_jump(old, first_new),
         "change_rad": float(np.abs(first_new[1:] - last_old[1:]).max()),
         "tick_step_before_rad": float(np.nanmax(steps_before)),
@@ -792,7 +844,7 @@ def run_offboard(run_dir: Path, domain: int, cuts, allow_list: bool = True, cut_
 
 # ---------------------------------------------------------------------------------------------- the run
 def _graph_part(name: str, domain: int, run_dir: Path, stop: dict, body, ik: bool = True,
-                limb_processes: bool = False, standby: bool = False) -> dict:
+                limb_processes: bool = False, standby: bool = False, mode: str = "lockstep") -> dict:
     """One scenario in a fresh graph (its own domain and log folder); its recorded series kept for the plots."""
     from coman_bringup.env import apply_to_this_process
     from coman_bringup.processes import Graph
@@ -806,7 +858,7 @@ def _graph_part(name: str, domain: int, run_dir: Path, stop: dict, body, ik: boo
         rec = Recorder(domain)
         run = FaultRun(graph, rec, part_dir, stop)
         try:
-            start_graph(graph, rec, ik=ik, limb_processes=limb_processes, standby=standby)
+            start_graph(graph, rec, ik=ik, limb_processes=limb_processes, standby=standby, mode=mode)
             run.wall_start = time.monotonic()
             result = body(run)
         except DemoError as exc:
@@ -931,6 +983,10 @@ def _failover_rows(rows, row, failover, limits: Limits) -> None:
     row("killed IK's last q_d -> standby's first, max [ms, robot time]", 1e3 * col["gap_s"].max(),
         f"<= {1e3 * limits.failover_gap_s:g}", col["gap_s"].max() <= limits.failover_gap_s)
     row("  ... median [ms, robot time]", 1e3 * np.median(col["gap_s"]))
+    row("  (of which the killed IK's silence at the kill, median / max [ms])",
+        f"{1e3 * np.median(col['silent_at_kill_s']):.3g} / {1e3 * col['silent_at_kill_s'].max():.3g}", spec="s")
+    row("  (and the kill -> the standby's first solution, median / max [ms])",
+        f"{1e3 * np.median(col['takeover_s']):.3g} / {1e3 * col['takeover_s'].max():.3g}", spec="s")
     row("jump of q_d across the switch (vs the killed IK's q_d extrapolated), max [rad]", np.nanmax(col["jump_rad"]),
         f"< {limits.failover_jump_rad:g}", np.nanmax(col["jump_rad"]) < limits.failover_jump_rad)
     row("  ... median [rad]", np.nanmedian(col["jump_rad"]))
@@ -1044,6 +1100,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
     parser.add_argument("--cycles", type=int, default=20, help="IK kill/restart cycles")
     parser.add_argument("--failover-cycles", type=int, default=50, help="kill -9 cycles of the active IK of the "
                         "pair (failover: the standby takes over)")
+    parser.add_argument("--failover-mode", choices=("lockstep", "paced"), default="lockstep",
+                        help="the bridge's mode in the failover part")
     parser.add_argument("--dead", type=float, default=IkCycle.dead_s, help="the IK stays dead this long [s robot]")
     parser.add_argument("--cuts", default="2,10", help="link cuts of the offboard IK, comma-separated: each lasts "
                         "this long in wall time and in robot time, whichever ends later [s]")
@@ -1084,7 +1142,7 @@ def run_fault_test(args) -> int:
         results["ik"]["imports"] = import_times(graph_env(domain, run_dir / "ros_logs"))
     if wanted("failover"):
         results["failover"] = _graph_part("failover", domain + 5, run_dir, stop, lambda run: run_failovers(
-            run, args.failover_cycles, FailoverCycle()), standby=True)
+            run, args.failover_cycles, FailoverCycle()), standby=True, mode=args.failover_mode)
     if wanted("limb"):
         # a limb killed alone: each limb in a process of its own
         results["limb"] = _graph_part("limb", domain + 1, run_dir, stop, run_limb_failure, ik=False,

@@ -178,11 +178,19 @@ class IkSupervisor(Node):
         return ik
 
     def _kill(self, ik: IkProcess) -> None:
+        self._end(ik)
+        self._forget(ik)
+
+    @staticmethod
+    def _end(ik: IkProcess) -> None:
+        """SIGKILL (which also ends a stopped process) and wait until it is gone."""
         if ik.alive():
             ik.proc.send_signal(signal.SIGKILL)
         ik.proc.wait()
+
+    def _forget(self, ik: IkProcess) -> None:
         ik._log.close()
-        self.destroy_client(ik.client)
+        self.destroy_client(ik.client)  # (DDS entities deleted: a few ms, never before a takeover's activation)
 
     def _transition(self, ik: IkProcess, transition_id: int) -> None:
         ik.pending = ik.client.call_async(ChangeState.Request(transition=Transition(id=transition_id)))
@@ -311,7 +319,7 @@ class IkSupervisor(Node):
 
     def _failover(self, reason: str) -> None:
         old, new = self.active, self.standby
-        self._kill(old)  # first: a paused or stuck IK must never publish again
+        self._end(old)  # first: a paused or stuck IK must never publish again
         event = {"from": old.name, "reason": reason, "detected_robot_s": self.robot_ns / NS,
                  "last_solution_s": None if self.last_solution_ns is None else self.last_solution_ns / NS,
                  "detected_wall": time.monotonic()}
@@ -327,6 +335,7 @@ class IkSupervisor(Node):
             new.state = STARTING
             event["to"] = new.name
             self.get_logger().warning(f"{old.name} {reason}: killed; no standby was ready, {new.name} started")
+        self._forget(old)
         self.failovers.append(event)
         self.active, self.last_solution_ns, self._since_ns = new, None, self.robot_ns
         # the next standby once the new active IK has published (a Python start-up beside the takeover slowed it)

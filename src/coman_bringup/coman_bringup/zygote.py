@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import importlib
 import json
+import linecache
 import os
 import select
 import signal
@@ -182,6 +183,7 @@ def _serve(sock: socket.socket, module_name: str) -> None:
         os.setsid()  # the owner's terminal signals (Ctrl-C) are not the zygote's: it ends with its owner's socket
         signal.signal(signal.SIGINT, signal.SIG_IGN)
         module = importlib.import_module(module_name)
+        _preload(module)
         wake_r, wake_w = os.pipe()
         os.set_blocking(wake_r, False)
         os.set_blocking(wake_w, False)
@@ -216,6 +218,22 @@ def _serve(sock: socket.socket, module_name: str) -> None:
         traceback.print_exc()
         sys.stderr.flush()
         os._exit(1)
+
+
+def _preload(module) -> None:
+    """What each child would otherwise do first, done once here (measured: a forked IK's node constructed in
+    ~155 ms instead of ~275, idle): the C type supports of every ROS interface imported so far (rclpy loads them
+    when a node first uses a type: the lifecycle, parameter and message types), and the source lines of the
+    module (rclpy's logger reads its caller's line at the first log call of each file). Neither starts a thread."""
+    for name, loaded in list(sys.modules.items()):
+        if not any(kind in name for kind in (".msg._", ".srv._", ".action._")):
+            continue
+        for value in list(vars(loaded).values()):
+            meta = type(value)
+            if isinstance(value, type) and getattr(meta, "_TYPE_SUPPORT", False) is None:
+                meta.__import_type_support__()
+    if getattr(module, "__file__", None):
+        linecache.getlines(module.__file__)
 
 
 def _report_exits(sock: socket.socket) -> None:

@@ -28,6 +28,10 @@ from .solver import SolverSettings
 from .stack import Level, Stack
 from .tasks import Cartesian, CoM, MinimumEffort, Postural, SubTask
 
+# libyaml's safe loader when PyYAML has it (the same documents, ~10x faster: a standby's configure reads the
+# stack file), else the pure-Python one
+SAFE_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
 TASK_TYPES = {"cartesian": Cartesian, "com": CoM, "postural": Postural, "min_effort": MinimumEffort}
 CONSTRAINT_TYPES = {"contact": Contact, "joint_limits": JointLimits, "velocity_limits": VelocityLimits,
                     "linear": LinearConstraint}
@@ -48,7 +52,7 @@ def _read(source) -> dict:
         return source
     path = Path(source) if source is not None else default_config_path()
     with open(path) as f:
-        return yaml.safe_load(f)
+        return yaml.load(f, Loader=SAFE_LOADER)
 
 
 def _make_tasks(spec: dict) -> dict:

@@ -82,6 +82,7 @@ class RobotModel:
         self.description = load_description()
         self.model = model if model is not None else build_pinocchio_model()
         self.data = self.model.createData()
+        self._helper_data = self.model.createData()  # the helpers' own (a Data costs ~1 ms to create here)
         self.nq, self.nv = self.model.nq, self.model.nv
         self.n_joints = self.nv - BASE_NV
         if self.nq - BASE_NQ != self.n_joints or self.n_joints != self.description.n_joints:
@@ -216,12 +217,11 @@ class RobotModel:
     # ------------------------------------------------------------------ helpers outside the tick
     def gravity(self, q: np.ndarray, data: pin.Data | None = None) -> np.ndarray:
         """g(q) with a separate data (does not touch the tick state)."""
-        return pin.computeGeneralizedGravity(self.model, data if data is not None else self.model.createData(), q)
+        return pin.computeGeneralizedGravity(self.model, data if data is not None else self._helper_data, q).copy()
 
     def frame_placement(self, q: np.ndarray, name: str) -> pin.SE3:
-        data = self.model.createData()
-        pin.framesForwardKinematics(self.model, data, q)
-        return data.oMf[self.frame_id(name)].copy()
+        pin.framesForwardKinematics(self.model, self._helper_data, q)
+        return self._helper_data.oMf[self.frame_id(name)].copy()
 
     def com_position(self, q: np.ndarray) -> np.ndarray:
-        return pin.centerOfMass(self.model, self.model.createData(), q).copy()
+        return pin.centerOfMass(self.model, self._helper_data, q).copy()

@@ -84,9 +84,8 @@ REFERENCE_QUEUE = 8
 # Between ticks the loop sleeps until this long (wall) before the next tick is due on the robot's clock, then
 # takes the newest /joint_states: the IK wakes about once per tick instead of once per joint state.
 HOLD_OFF_MARGIN_S = 0.0015
-# A standby (configured, inactive) serves its executor this often, so an activation is handled within it, and
-# reads what it follows this often (the newest solution; the references, which come at teleop rates).
-STANDBY_POLL_S = 0.005
+# A standby (configured, inactive) reads what it follows this often (the newest solution; the references, which
+# come at teleop rates); between reads it waits in its executor, which serves an activation the moment it comes.
 STANDBY_FOLLOW_S = 0.02
 # A takeover seeds from the active IK's last solution if it is at most this old (robot time).
 CARRY_MAX_AGE_S = 0.1
@@ -108,6 +107,10 @@ class WbcNode(LifecycleNode):
         self._declare_parameters()
         self.dt = 1.0 / self._param("rate")
         self.active = False  # ticking and publishing (the lifecycle state "active")
+        self._activated_wall: float | None = None
+        # Lines logged once a takeover's first solution is out: an rclpy log call costs 2-5 ms of CPU here (it
+        # looks up its caller's source line), and a takeover's first solution waits for nothing.
+        self._deferred_log: list[str] = []
         self.joint_states_input = None  # None: not configured (no model, stack or subscriptions)
         self.filters: dict[str, object] = {}
         self.add_on_set_parameters_callback(self._validate_parameters)
@@ -158,11 +161,24 @@ class WbcNode(LifecycleNode):
         self._followed_solution = None
         self._restart_seeding(seeds=self._takeover_solution is None)
         self.active = True
-        self.get_logger().info("wbc: active: seeding q_d from the limbs' setpoints, then publishing")
+        self._activated_wall = time.monotonic()  # (the first solution's log says how long it took)
+        self._log_info("wbc: active: seeding q_d from " + (
+            "the limbs' setpoints (no solution of an active IK followed)" if self._takeover_solution is None
+            else "the active IK's last solution") + ", then publishing", defer=self._takeover_solution is not None)
         return TransitionCallbackReturn.SUCCESS
+
+    def _log_info(self, line: str, defer: bool) -> None:
+        """Log now, or (`defer`: a takeover) once its first solution is out."""
+        if defer:
+            self._deferred_log.append(line)
+        else:
+            self.get_logger().info(line)
 
     def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
         self.active = False
+        for line in self._deferred_log:  # (deactivated before a first solution)
+            self.get_logger().info(line)
+        self._deferred_log.clear()
         self._follow_solutions(True)
         self.get_logger().info(f"wbc: inactive after {self.ticks} ticks: not publishing; model, stack and "
                                "subscriptions kept")
@@ -274,9 +290,21 @@ class WbcNode(LifecycleNode):
         self.tick_times: list[float] = []
         self.damped = False  # the IK's chatter damping on at the last tick
         self.filters = {}
+        self._dry_cycle()
         self.get_logger().info(
             f"wbc: stack {self.ik.stack!r}; backend {p('backend')}, hierarchy {p('hierarchy')}; "
             f"{p('rate'):.0f} Hz on the robot's clock; waiting for the limbs' setpoints to seed q_d")
+
+    def _dry_cycle(self) -> None:
+        """One cycle at the homing posture, nothing published, so that a standby's takeover finds the solver's rows
+        laid out for the stack as configured and every first call made (lazy imports, first allocations, numpy's
+        first percentile imports numpy.ma): measured 36 ms of CPU for a takeover's activation and first tick
+        without it, most of it first calls. The activation seeds everything again."""
+        self._seed(self.desc.home.copy(), None)
+        self.ik.tick(None, self.dt)
+        self._carry_motion(np.zeros(self.desc.n_joints), self.dt)
+        np.percentile(np.zeros(2), (50, 99))
+        self.filters = {}
 
     # ------------------------------------------------------------------ parameters
     def _param(self, name):
@@ -441,20 +469,23 @@ class WbcNode(LifecycleNode):
         """The node's loop: /joint_states drives it (raw, coman_ros.loop). Between ticks it does not wake for every
         joint state: robot time never runs faster than the wall clock, so until the next tick is due the loop
         only serves the executor, then takes the newest joint state (depth 1). Not active, it only serves the
-        executor (the lifecycle and parameter services): an inactive IK costs no tick and no take."""
-        idle = WaitLoop(self, executor, [], poll_period_s=STANDBY_POLL_S)
+        executor (the lifecycle and parameter services): an inactive IK costs no tick and no take. It waits in the
+        executor, not in a sleep: a lifecycle request (the supervisor's activation of a standby) is served as it
+        arrives, not at the next poll (a takeover's first step; the 5 ms poll before cost up to 5 ms of it and 200
+        wake-ups a second)."""
         loop = None
         next_follow = 0.0
         while not stop.requested and self.context.ok() and not self.finalized:
             if not self.active or self.joint_states_input is None:
                 loop = None
+                wait_s = 0.05
                 if self.joint_states_input is not None:  # a standby: follow what a takeover needs
-                    if time.monotonic() >= next_follow:
-                        next_follow = time.monotonic() + STANDBY_FOLLOW_S
+                    now = time.monotonic()
+                    if now >= next_follow:
+                        next_follow = now + STANDBY_FOLLOW_S
                         self._follow()
-                    idle.sleep(STANDBY_POLL_S)
-                else:
-                    idle.sleep(0.05)
+                    wait_s = max(0.0, next_follow - time.monotonic())
+                executor.spin_once(timeout_sec=wait_s)
                 continue
             if loop is None:
                 loop = WaitLoop(self, executor, [self.joint_states_input])
@@ -526,6 +557,9 @@ class WbcNode(LifecycleNode):
             if abs(stamp - self.sim_time) <= CARRY_MAX_AGE_S:  # the active IK was running: take over from it
                 self._start(q_d, "the active IK's last solution (what the limbs hold)", takeover=(stamp, qdot_d))
                 return
+            self.get_logger().info(f"the last solution followed is stamped {stamp:.3f} s, "
+                                   f"{self.sim_time - stamp:.3f} s before the robot's time: seeding from the limbs' "
+                                   "setpoints, as a restart")
             self._subscribe_seeds()  # a stale solution: seed from the limbs, as a restart does
         seeded_all = bool(self.seed_reader.received.all())
         waited = time.monotonic() - self.start_wall >= self._param("seed_timeout_s")
@@ -565,8 +599,11 @@ class WbcNode(LifecycleNode):
             self.last_tick_time = min(stamp, self.sim_time)
         else:
             self._latest_reference.clear()
-        self.get_logger().info(f"seeded q_d from {source}; "
-                               f"{carried or 'initial targets = present poses'}; running")
+        self._log_info(f"seeded q_d from {source}; {carried or 'initial targets = present poses'}; running",
+                       defer=takeover is not None)
+        # the first tick publishes the solution only: the monitor and the diagnostics follow at their periods
+        self.next_monitor = self.sim_time + 1.0 / self._param("monitor_rate")
+        self.next_diagnostics = self.sim_time + 1.0
 
     # ------------------------------------------------------------------ standby and takeover
     def _follow_solutions(self, on: bool) -> None:
@@ -831,6 +868,14 @@ class WbcNode(LifecycleNode):
             np.copyto(solution.position, q_joints)
             np.copyto(solution.velocity, qdot_joints)
             self.solution_pub.publish(solution.data())
+            if self._activated_wall is not None:
+                took_ms = 1e3 * (time.monotonic() - self._activated_wall)
+                self._activated_wall = None
+                for line in self._deferred_log:
+                    self.get_logger().info(line)
+                self._deferred_log.clear()
+                self.get_logger().info(f"first solution published {took_ms:.1f} ms (wall) after the activation, "
+                                       f"at t = {self.sim_time:.3f} s")
         else:  # never reaches a joint: a non-finite q_d is a bug, report it loudly
             self.log.warn("nonfinite", "IK produced a non-finite q_d; not published")
         self.ticks += 1
