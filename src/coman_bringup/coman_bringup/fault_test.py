@@ -376,8 +376,11 @@ def failover_cycle(run: FaultRun, pair: IkPair, k: int, cfg: FailoverCycle) -> d
     solutions, sources = rec.array("solution"), np.array(rec.solution_sources)
     n = min(len(solutions), len(sources))
     solutions, sources = solutions[:n], sources[:n]
-    old, new = solutions[sources <= killed_system], solutions[sources > killed_system]
+    before = sources <= killed_system
+    old, new = solutions[before], solutions[~before]
     last_old, first_new = old[-1], new[0]
+    # the same split in wall time, exact: the solutions' source timestamps and the kill are this machine's clock
+    source_last_old, source_first_new = float(sources[before][-1]), float(sources[~before][0])
     steps_before = np.abs(np.diff(old[-20:, 1:], axis=0)).max(axis=1) if len(old) > 2 else np.array([np.nan])
     watch = StandbyWatch(pair, known=(active, standby))
 
@@ -403,6 +406,9 @@ def failover_cycle(run: FaultRun, pair: IkPair, k: int, cfg: FailoverCycle) -> d
         # killed (a tick late on a loaded machine), and the kill to the standby's first solution (the takeover)
         "silent_at_kill_s": float(t_kill - last_old[0]),
         "takeover_s": float(first_new[0] - t_kill),
+        "killed_epoch": killed_system,  # (to read beside the logs' stamps)
+        "silent_at_kill_wall_s": killed_system - source_last_old,
+        "takeover_wall_s": source_first_new - killed_system,
         "jump_rad": trajectory_jump(old, first_new),
         "change_rad": float(np.abs(first_new[1:] - last_old[1:]).max()),
         "tick_step_before_rad": float(np.nanmax(steps_before)),
@@ -844,7 +850,8 @@ def run_offboard(run_dir: Path, domain: int, cuts, allow_list: bool = True, cut_
 
 # ---------------------------------------------------------------------------------------------- the run
 def _graph_part(name: str, domain: int, run_dir: Path, stop: dict, body, ik: bool = True,
-                limb_processes: bool = False, standby: bool = False, mode: str = "lockstep") -> dict:
+                limb_processes: bool = False, standby: bool = False, mode: str = "lockstep",
+                record_limbs: bool = True) -> dict:
     """One scenario in a fresh graph (its own domain and log folder); its recorded series kept for the plots."""
     from coman_bringup.env import apply_to_this_process
     from coman_bringup.processes import Graph
@@ -855,7 +862,7 @@ def _graph_part(name: str, domain: int, run_dir: Path, stop: dict, body, ik: boo
     apply_to_this_process(domain, part_dir / "ros_logs")
     wall = time.monotonic()
     with Graph(domain, part_dir) as graph:
-        rec = Recorder(domain)
+        rec = Recorder(domain, limb_commands=record_limbs)
         run = FaultRun(graph, rec, part_dir, stop)
         try:
             start_graph(graph, rec, ik=ik, limb_processes=limb_processes, standby=standby, mode=mode)
@@ -987,6 +994,10 @@ def _failover_rows(rows, row, failover, limits: Limits) -> None:
         f"{1e3 * np.median(col['silent_at_kill_s']):.3g} / {1e3 * col['silent_at_kill_s'].max():.3g}", spec="s")
     row("  (and the kill -> the standby's first solution, median / max [ms])",
         f"{1e3 * np.median(col['takeover_s']):.3g} / {1e3 * col['takeover_s'].max():.3g}", spec="s")
+    if "takeover_wall_s" in col:
+        row("  (the same two in wall time, median / max [ms])",
+            f"{1e3 * np.median(col['silent_at_kill_wall_s']):.3g} / {1e3 * col['silent_at_kill_wall_s'].max():.3g}, "
+            f"{1e3 * np.median(col['takeover_wall_s']):.3g} / {1e3 * col['takeover_wall_s'].max():.3g}", spec="s")
     row("jump of q_d across the switch (vs the killed IK's q_d extrapolated), max [rad]", np.nanmax(col["jump_rad"]),
         f"< {limits.failover_jump_rad:g}", np.nanmax(col["jump_rad"]) < limits.failover_jump_rad)
     row("  ... median [rad]", np.nanmedian(col["jump_rad"]))
@@ -1142,7 +1153,8 @@ def run_fault_test(args) -> int:
         results["ik"]["imports"] = import_times(graph_env(domain, run_dir / "ros_logs"))
     if wanted("failover"):
         results["failover"] = _graph_part("failover", domain + 5, run_dir, stop, lambda run: run_failovers(
-            run, args.failover_cycles, FailoverCycle()), standby=True, mode=args.failover_mode)
+            run, args.failover_cycles, FailoverCycle()), standby=True, mode=args.failover_mode,
+            record_limbs=False)  # (none of its figures needs the limbs' commands)
     if wanted("limb"):
         # a limb killed alone: each limb in a process of its own
         results["limb"] = _graph_part("limb", domain + 1, run_dir, stop, run_limb_failure, ik=False,

@@ -7,8 +7,9 @@ drives them through their lifecycle services: the first is configured and activa
 dies it activates the standby and starts a new one.
 
 Detection, two ways, whichever comes first:
-- the active process exits (kill -9, a crash): the supervisor is its parent and polls it every `poll_s` of wall
-  time, so that is seen within a poll;
+- the active process dies (kill -9, a crash): the supervisor polls it every `poll_s` of wall time, its pidfd
+  (the exit) and /proc/<pid>/stat (a SIGKILL pending or the exit begun: `dying`, which comes 15-50 ms before
+  the exit here, the teardown of a ~100 MB process with a DDS participant), so that is seen within a poll;
 - /cartesian/solution falls silent for `silence_s` (50 ms) of robot time (the /joint_states stamps) and
   `silence_wall_s` (2 s) of wall time: a paused (SIGSTOP), stuck or partitioned IK whose process still
   exists. Robot time, because a silence matters in the robot's time (the limbs hold the last setpoint with
@@ -17,10 +18,11 @@ Detection, two ways, whichever comes first:
   time and over 0.5 s of wall time. DDS liveliness was not used: its leases run on wall time only, and a lease short enough for a 20 ms
   gap would be lost to this VM's scheduling stalls.
 
-Never two active IKs: before the standby is activated, the old process is killed (SIGKILL also ends a stopped
-process, and only the parent can be sure it is gone), so a paused IK that is resumed never publishes again; the
-limbs receive solutions from one process at a time. (If two ever published, the limbs would take the newest
-solution of either, 4 ms apart, each seeded from the same held setpoints: docs/faults.md.)
+Never two active IKs: before the standby is activated, the old process is sent SIGKILL (which cannot be caught
+and also ends a stopped process: once it is pending the process never runs its code again), so a paused IK that
+is resumed never publishes again; the limbs receive solutions from one process at a time. (If two ever published,
+the limbs would take the newest solution of either, 4 ms apart, each seeded from the same held setpoints:
+docs/faults.md.)
 
 Start-up: the IK processes are forked from a zygote (coman_bringup.zygote) that imported coman_wbc.wbc_node once,
 before this node initialised rclpy: a new standby skips Python's imports, most of its start-up. If the zygote is
@@ -79,6 +81,24 @@ class IkProcess:
 
     def alive(self) -> bool:
         return self.proc.poll() is None
+
+
+PF_EXITING = 0x4  # (linux/sched.h: the task is in do_exit)
+SIGKILL_BIT = 1 << (signal.SIGKILL - 1)
+
+
+def dying(pid: int) -> bool:
+    """True once `pid` has a SIGKILL pending or has begun to exit: it never runs its own code again (a SIGKILL
+    cannot be caught and wakes a stopped process), though its teardown (unmapping ~100 MB, closing its DDS
+    participant) takes 15-20 ms more on an idle machine here, 25-50 ms under the graph's load and up to a second
+    in a stall, and only then does its pidfd report the exit. One read of /proc/<pid>/stat (~40 us): its flags
+    and its pending signals."""
+    try:
+        with open(f"/proc/{pid}/stat", "rb") as f:
+            fields = f.read().rsplit(b")", 1)[1].split()
+        return bool(int(fields[6]) & PF_EXITING or int(fields[28]) & SIGKILL_BIT)
+    except (OSError, ValueError, IndexError):
+        return True  # (gone, or not a process any more)
 
 
 def _param_arg(param: Parameter) -> str:
@@ -183,12 +203,13 @@ class IkSupervisor(Node):
 
     @staticmethod
     def _end(ik: IkProcess) -> None:
-        """SIGKILL (which also ends a stopped process) and wait until it is gone."""
+        """SIGKILL (which also ends a stopped process): once sent it is pending, and the process never publishes
+        again; its exit is waited for in `_forget`, after a takeover's activation."""
         if ik.alive():
             ik.proc.send_signal(signal.SIGKILL)
-        ik.proc.wait()
 
     def _forget(self, ik: IkProcess) -> None:
+        ik.proc.wait()
         ik._log.close()
         self.destroy_client(ik.client)  # (DDS entities deleted: a few ms, never before a takeover's activation)
 
@@ -309,6 +330,8 @@ class IkSupervisor(Node):
         if not ik.alive():
             code = ik.proc.returncode
             return "exited" + ("" if code == -1 and isinstance(ik.proc, ForkedProcess) else f" with {code}")
+        if dying(ik.proc.pid):  # (its pidfd says so only once its teardown is done: tens of ms later here)
+            return "killed (a SIGKILL pending, or exiting)"
         if ik.state == ACTIVE and self.last_solution_ns is not None:
             silent = (self.robot_ns - self.last_solution_ns) / NS
             silent_wall = time.monotonic() - self._last_solution_wall

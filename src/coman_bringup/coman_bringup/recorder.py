@@ -48,7 +48,10 @@ class Recorder(BackgroundNode):
     published a solution, before or after a kill, whenever the recorder gets to it.
     """
 
-    def __init__(self, domain_id: int, name: str = "coman_recorder", ik_topics: bool = True):
+    def __init__(self, domain_id: int, name: str = "coman_recorder", ik_topics: bool = True,
+                 limb_commands: bool = True):
+        """`limb_commands` False: not the limbs' five 1 kHz command topics (a measurement that needs none of them
+        then loads the two cores it measures less: they are half of the recorder's takes)."""
         super().__init__(domain_id, name)
         self.desc = load_description()
         self._lock = threading.Lock()
@@ -70,7 +73,7 @@ class Recorder(BackgroundNode):
         for ft in ("l_ankle", "r_ankle"):
             self.node.create_subscription(WrenchStamped, f"/ft/{ft}", self._decoding(
                 decode_wrench_stamped, lambda m, k=ft: self._on_ft(k, m)), sensors, raw=True)
-        for limb in LIMBS:
+        for limb in LIMBS if limb_commands else ():
             self._subscribe_raw(JointState, f"/impedance/{limb}/command", lambda m, k=limb: self._on_limb(k, m), deep)
         self.latest: dict[str, object] = {}
         self.solution_arrivals: list[float] = []
