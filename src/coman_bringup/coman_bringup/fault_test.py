@@ -313,11 +313,11 @@ class StandbyWatch:
     'inactive' (configured, not active). The IK's own answer, not the supervisor's word; the resolution is
     `period_s`, plus this process's discovery of the new service."""
 
-    def __init__(self, pair: IkPair, known, period_s: float = 0.05):
-        self.pair, self.known, self.period_s = pair, set(known), period_s
+    def __init__(self, pair: IkPair, known, period_s: float = 0.05, answer_timeout_s: float = 1.0):
+        self.pair, self.known, self.period_s, self.answer_timeout_s = pair, set(known), period_s, answer_timeout_s
         self.ready_wall: float | None = None
         self._name = self._future = None
-        self._next = 0.0
+        self._next = self._asked = 0.0
 
     def poll(self) -> None:
         from lifecycle_msgs.srv import GetState
@@ -328,15 +328,19 @@ class StandbyWatch:
         self._next = now + self.period_s
         if self._future is not None:
             if not self._future.done():
-                return
-            result, self._future = self._future.result(), None
-            if result is not None and result.current_state.label == "inactive":
-                self.ready_wall = now
-                return
+                if now - self._asked < self.answer_timeout_s:
+                    return
+                self._future = None  # (an answer lost: a service's response can time out on these cores)
+            else:
+                result, self._future = self._future.result(), None
+                if result is not None and result.current_state.label == "inactive":
+                    self.ready_wall = now
+                    return
         if self._name is None:
             self._name = next((n for n in self.pair.processes() if n not in self.known), None)
         if self._name is not None and self.pair.client(self._name).service_is_ready():
             self._future = self.pair.client(self._name).call_async(GetState.Request())
+            self._asked = now
 
 
 def _error_norm_mm(errors: np.ndarray, t0: float, t1: float) -> float:
@@ -344,15 +348,25 @@ def _error_norm_mm(errors: np.ndarray, t0: float, t1: float) -> float:
     return 1e3 * float(np.linalg.norm(errors[sel, 1:4], axis=1).mean()) if sel.any() else np.nan
 
 
-def trajectory_jump(old: np.ndarray, first_new: np.ndarray) -> float:
+JUMP_FIT_SOLUTIONS = 5  # the killed IK's trajectory: a line through its last solutions (~16 ms at 250 Hz)
+
+
+def trajectory_jump(old: np.ndarray, first_new: np.ndarray, fit: int = JUMP_FIT_SOLUTIONS) -> float:
     """The jump of q_d across the switch: how far the standby's first q_d is from where the killed IK's q_d would
-    be at its stamp (its last two solutions [t, q_d] extrapolated linearly). While the wrist moves, q_d moves a
-    tick's step per IK tick whoever computes it, so the plain change across the switch is that motion over the
-    gap plus the jump; this is the jump. NaN without two solutions of the old IK."""
-    if len(old) < 2 or old[-1, 0] <= old[-2, 0]:
+    be at its stamp, its trajectory extrapolated linearly: the least-squares line through its last `fit`
+    solutions [t, q_d] (`fit`=2: through the last two). While the wrist moves, q_d moves a tick's step per IK tick
+    whoever computes it, so the plain change across the switch is that motion over the gap plus the jump; this is
+    the jump. Why a line through several: the killed IK's own last steps are not regular on a loaded machine (a
+    tick skipped ahead on the robot's clock integrates half a period, and the next one catches up: measured
+    steps of 0.5, then 1.5 ticks' motion just before a kill), and a line through the last two then points off the
+    trajectory by half a tick's motion, which the 2-point figure (also printed) blames on the standby. NaN
+    without two solutions of the old IK."""
+    old = old[-fit:]
+    if len(old) < 2 or old[-1, 0] <= old[0, 0]:
         return float("nan")
-    (t_prev, q_prev), (t_last, q_last) = (old[-2, 0], old[-2, 1:]), (old[-1, 0], old[-1, 1:])
-    predicted = q_last + (q_last - q_prev) * (first_new[0] - t_last) / (t_last - t_prev)
+    t = old[:, 0] - old[-1, 0]
+    slope, intercept = np.polyfit(t, old[:, 1:], 1)
+    predicted = intercept + slope * (first_new[0] - old[-1, 0])
     return float(np.abs(first_new[1:] - predicted).max())
 
 
@@ -410,6 +424,7 @@ def failover_cycle(run: FaultRun, pair: IkPair, k: int, cfg: FailoverCycle) -> d
         "silent_at_kill_wall_s": killed_system - source_last_old,
         "takeover_wall_s": source_first_new - killed_system,
         "jump_rad": trajectory_jump(old, first_new),
+        "jump_2pt_rad": trajectory_jump(old, first_new, fit=2),
         "change_rad": float(np.abs(first_new[1:] - last_old[1:]).max()),
         "tick_step_before_rad": float(np.nanmax(steps_before)),
         "r_wrist_error_before_mm": _error_norm_mm(errors, t_kill - 0.2, t_kill),
@@ -423,8 +438,11 @@ def run_failovers(run: FaultRun, cycles: int, cfg: FailoverCycle) -> dict:
     run.wait_ik_running()
     run.hold_for(0.5)
     pair = IkPair(run)
-    rows = []
     rows = [failover_cycle(run, pair, k, cfg) for k in range(cycles)]
+    # the solutions as recorded, for a closer look at any cycle: [t, q_d] rows and their DDS source timestamps
+    solutions = run.rec.array("solution")
+    np.savez_compressed(run.run_dir / "solutions.npz", solution=solutions,
+                        source=np.array(run.rec.solution_sources[:len(solutions)]))
     return {"cycles": rows, "standby_cpu": standby_cpu(run, pair)}
 
 
@@ -998,9 +1016,13 @@ def _failover_rows(rows, row, failover, limits: Limits) -> None:
         row("  (the same two in wall time, median / max [ms])",
             f"{1e3 * np.median(col['silent_at_kill_wall_s']):.3g} / {1e3 * col['silent_at_kill_wall_s'].max():.3g}, "
             f"{1e3 * np.median(col['takeover_wall_s']):.3g} / {1e3 * col['takeover_wall_s'].max():.3g}", spec="s")
-    row("jump of q_d across the switch (vs the killed IK's q_d extrapolated), max [rad]", np.nanmax(col["jump_rad"]),
+    row("jump of q_d across the switch (vs the killed IK's trajectory, a line), max [rad]",
+        np.nanmax(col["jump_rad"]),
         f"< {limits.failover_jump_rad:g}", np.nanmax(col["jump_rad"]) < limits.failover_jump_rad)
     row("  ... median [rad]", np.nanmedian(col["jump_rad"]))
+    if "jump_2pt_rad" in col:
+        row("  (the same against a line through the killed IK's last two q_d only, max / median [rad])",
+            f"{np.nanmax(col['jump_2pt_rad']):.3g} / {np.nanmedian(col['jump_2pt_rad']):.3g}", spec="s")
     row("  (q_d's plain change across the switch: the motion over the gap and the jump, max [rad])",
         col["change_rad"].max())
     row("  (a tick's step of q_d before the kill, max [rad])", col["tick_step_before_rad"].max())

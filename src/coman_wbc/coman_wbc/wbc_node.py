@@ -594,8 +594,10 @@ class WbcNode(LifecycleNode):
                 self._carry_motion(qdot_d, min(max(self.sim_time - stamp, 0.25 * self.dt), MAX_TICK_STRETCH * self.dt))
             carried = self._carry_over()
             # a takeover ticks at once (the limbs are waiting for q_d), integrating from the last solution's stamp:
-            # q_d goes on where the active IK's would be now (MAX_TICK_STRETCH bounds that tick as any other)
-            self.next_tick = self.sim_time
+            # q_d goes on where the active IK's would be now (MAX_TICK_STRETCH bounds that tick as any other);
+            # at the next joint state if no robot time has passed since that solution (a tick at its stamp would
+            # still integrate a quarter period, as every tick does at least: a step ahead of the trajectory)
+            self.next_tick = max(self.sim_time, stamp + 1e-6)
             self.last_tick_time = min(stamp, self.sim_time)
         else:
             self._latest_reference.clear()
