@@ -343,6 +343,16 @@ class StandbyWatch:
             self._asked = now
 
 
+def publisher_switch(rec, since: int) -> int | None:
+    """The index of the first solution after `since` (an index of the recorder's) that another publisher wrote:
+    where the publication sequence numbers go back (None: not yet)."""
+    sequences = rec.solution_sequences
+    for i in range(max(since, 1), len(sequences)):
+        if sequences[i] <= sequences[i - 1]:
+            return i
+    return None
+
+
 def _error_norm_mm(errors: np.ndarray, t0: float, t1: float) -> float:
     sel = (errors[:, 0] >= t0) & (errors[:, 0] <= t1)
     return 1e3 * float(np.linalg.norm(errors[sel, 1:4], axis=1).mean()) if sel.any() else np.nan
@@ -377,24 +387,26 @@ def failover_cycle(run: FaultRun, pair: IkPair, k: int, cfg: FailoverCycle) -> d
     push = run.teleop(cfg.wrist_speed * (1.0 if k % 2 == 0 else -1.0))
     run.wait(until=run.now + cfg.motion_s, every=push)
     z0 = run.pelvis_z()
-    os.kill(pid, 9)
-    # which IK published a solution: its DDS source timestamp (the publisher's system clock, this machine's),
-    # before or after the kill returned; not when the recorder got to it (a late callback is still the old IK's)
+    at_kill = len(rec.solution_sources)
+    # the kill's time on the system clock, the DDS source timestamps' (taken just before it: after it, this
+    # thread can be descheduled long enough for the standby to publish first on these cores)
     killed_system = time.time()
     killed_wall = time.monotonic()
+    os.kill(pid, 9)
     run.event(f"failover {k + 1}: kill -9 {active}", mark=f"failover_{k}")
     t_kill = run.marks[f"failover_{k}"]
-    at_kill = len(rec.solution_sources)
-    run.wait(cond=lambda: any(s > killed_system for s in rec.solution_sources[at_kill:]),
-             every=push, timeout_s=REF_TIMEOUT_S, what=f"a solution of the standby {standby}")
+    # which IK published a solution: its publisher, told by the publication sequence numbers (each publisher
+    # counts from 1: the standby's first solution is where they go back), not by when the recorder got to it
+    run.wait(cond=lambda: publisher_switch(rec, at_kill) is not None, every=push, timeout_s=REF_TIMEOUT_S,
+             what=f"a solution of the standby {standby}")
+    switch = publisher_switch(rec, at_kill)
     solutions, sources = rec.array("solution"), np.array(rec.solution_sources)
     n = min(len(solutions), len(sources))
     solutions, sources = solutions[:n], sources[:n]
-    before = sources <= killed_system
-    old, new = solutions[before], solutions[~before]
+    old, new = solutions[:switch], solutions[switch:]
     last_old, first_new = old[-1], new[0]
     # the same split in wall time, exact: the solutions' source timestamps and the kill are this machine's clock
-    source_last_old, source_first_new = float(sources[before][-1]), float(sources[~before][0])
+    source_last_old, source_first_new = float(sources[switch - 1]), float(sources[switch])
     steps_before = np.abs(np.diff(old[-20:, 1:], axis=0)).max(axis=1) if len(old) > 2 else np.array([np.nan])
     watch = StandbyWatch(pair, known=(active, standby))
 
@@ -442,7 +454,8 @@ def run_failovers(run: FaultRun, cycles: int, cfg: FailoverCycle) -> dict:
     # the solutions as recorded, for a closer look at any cycle: [t, q_d] rows and their DDS source timestamps
     solutions = run.rec.array("solution")
     np.savez_compressed(run.run_dir / "solutions.npz", solution=solutions,
-                        source=np.array(run.rec.solution_sources[:len(solutions)]))
+                        source=np.array(run.rec.solution_sources[:len(solutions)]),
+                        sequence=np.array(run.rec.solution_sequences[:len(solutions)]))
     return {"cycles": rows, "standby_cpu": standby_cpu(run, pair)}
 
 

@@ -45,7 +45,8 @@ class Recorder(BackgroundNode):
     `latest[key]` keeps the last message of the IK topics (e.g. latest["reference_r_wrist"]);
     `solution_arrivals` the wall time (time.monotonic) each /cartesian/solution arrived (a restart's start-up time),
     `solution_sources` the system time (time.time, s) its publisher wrote it (DDS source timestamp): which IK
-    published a solution, before or after a kill, whenever the recorder gets to it.
+    published a solution, before or after a kill, whenever the recorder gets to it; `solution_sequences` its
+    publication sequence number (each publisher counts its own from 1: a new publisher is where it goes back).
     """
 
     def __init__(self, domain_id: int, name: str = "coman_recorder", ik_topics: bool = True,
@@ -78,6 +79,7 @@ class Recorder(BackgroundNode):
         self.latest: dict[str, object] = {}
         self.solution_arrivals: list[float] = []
         self.solution_sources: list[float] = []
+        self.solution_sequences: list[int] = []  # each one's publication sequence number (per publisher, from 1)
         self._solution_input = None
         if ik_topics:
             # sampled after every spin (coman_ros.sampled), not called back: rclpy's EventsExecutor cannot give a
@@ -144,15 +146,16 @@ class Recorder(BackgroundNode):
             except CdrError:
                 self.malformed += 1
                 continue
-            self._on_solution(msg, info["source_timestamp"])
+            self._on_solution(msg, info["source_timestamp"], info.get("publication_sequence_number"))
 
-    def _on_solution(self, msg, source_ns: int):
+    def _on_solution(self, msg, source_ns: int, sequence: int | None = None):
         self.latest["solution"] = msg
         if len(msg.position) == self.desc.n_joints:
             row = np.concatenate(([header_seconds(msg)], msg.position))
             with self._lock:  # (one lock for the three lists: their rows stay aligned)
                 self.solution_arrivals.append(time.monotonic())
                 self.solution_sources.append(source_ns * 1e-9)
+                self.solution_sequences.append(-1 if sequence is None else int(sequence))
                 self.series.setdefault("solution", []).append(row)
 
     def _on_com(self, msg: PointStamped):
