@@ -55,8 +55,7 @@ def test_a_killed_active_ik_is_replaced_by_the_standby_within_20ms_and_a_new_sta
         assert r["pelvis_drop_mm"] < LIMITS.pelvis_drop_mm, r
         # the wrist keeps moving: its task error after the switch as before it, within 2 mm
         assert abs(r["r_wrist_error_after_mm"] - r["r_wrist_error_before_mm"]) <= LIMITS.failover_error_mm, r
-        # the standby's first q_d continues the killed IK's motion (its trajectory, a line through its last q_d,
-        # extrapolated to the standby's stamp: fault_test.trajectory_jump),
+        # the standby's first q_d continues the killed IK's motion (its q_d extrapolated to the standby's stamp),
         # when its first tick can span the gap (a tick integrates at most MAX_TICK_STRETCH periods: after a longer
         # gap the motion did stop meanwhile, the limbs holding the last q_d)
         if r["gap_s"] <= MAX_TICK_STRETCH * IK_PERIOD_S:

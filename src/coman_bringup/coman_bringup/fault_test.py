@@ -358,25 +358,15 @@ def _error_norm_mm(errors: np.ndarray, t0: float, t1: float) -> float:
     return 1e3 * float(np.linalg.norm(errors[sel, 1:4], axis=1).mean()) if sel.any() else np.nan
 
 
-JUMP_FIT_SOLUTIONS = 5  # the killed IK's trajectory: a line through its last solutions (~16 ms at 250 Hz)
-
-
-def trajectory_jump(old: np.ndarray, first_new: np.ndarray, fit: int = JUMP_FIT_SOLUTIONS) -> float:
+def trajectory_jump(old: np.ndarray, first_new: np.ndarray) -> float:
     """The jump of q_d across the switch: how far the standby's first q_d is from where the killed IK's q_d would
-    be at its stamp, its trajectory extrapolated linearly: the least-squares line through its last `fit`
-    solutions [t, q_d] (`fit`=2: through the last two). While the wrist moves, q_d moves a tick's step per IK tick
-    whoever computes it, so the plain change across the switch is that motion over the gap plus the jump; this is
-    the jump. Why a line through several: the killed IK's own last steps are not regular on a loaded machine (a
-    tick skipped ahead on the robot's clock integrates half a period, and the next one catches up: measured
-    steps of 0.5, then 1.5 ticks' motion just before a kill), and a line through the last two then points off the
-    trajectory by half a tick's motion, which the 2-point figure (also printed) blames on the standby. NaN
-    without two solutions of the old IK."""
-    old = old[-fit:]
-    if len(old) < 2 or old[-1, 0] <= old[0, 0]:
+    be at its stamp (its last two solutions [t, q_d] extrapolated linearly). While the wrist moves, q_d moves a
+    tick's step per IK tick whoever computes it, so the plain change across the switch is that motion over the
+    gap plus the jump; this is the jump. NaN without two solutions of the old IK."""
+    if len(old) < 2 or old[-1, 0] <= old[-2, 0]:
         return float("nan")
-    t = old[:, 0] - old[-1, 0]
-    slope, intercept = np.polyfit(t, old[:, 1:], 1)
-    predicted = intercept + slope * (first_new[0] - old[-1, 0])
+    (t_prev, q_prev), (t_last, q_last) = (old[-2, 0], old[-2, 1:]), (old[-1, 0], old[-1, 1:])
+    predicted = q_last + (q_last - q_prev) * (first_new[0] - t_last) / (t_last - t_prev)
     return float(np.abs(first_new[1:] - predicted).max())
 
 
@@ -436,7 +426,6 @@ def failover_cycle(run: FaultRun, pair: IkPair, k: int, cfg: FailoverCycle) -> d
         "silent_at_kill_wall_s": killed_system - source_last_old,
         "takeover_wall_s": source_first_new - killed_system,
         "jump_rad": trajectory_jump(old, first_new),
-        "jump_2pt_rad": trajectory_jump(old, first_new, fit=2),
         "change_rad": float(np.abs(first_new[1:] - last_old[1:]).max()),
         "tick_step_before_rad": float(np.nanmax(steps_before)),
         "r_wrist_error_before_mm": _error_norm_mm(errors, t_kill - 0.2, t_kill),
@@ -1029,13 +1018,9 @@ def _failover_rows(rows, row, failover, limits: Limits) -> None:
         row("  (the same two in wall time, median / max [ms])",
             f"{1e3 * np.median(col['silent_at_kill_wall_s']):.3g} / {1e3 * col['silent_at_kill_wall_s'].max():.3g}, "
             f"{1e3 * np.median(col['takeover_wall_s']):.3g} / {1e3 * col['takeover_wall_s'].max():.3g}", spec="s")
-    row("jump of q_d across the switch (vs the killed IK's trajectory, a line), max [rad]",
-        np.nanmax(col["jump_rad"]),
+    row("jump of q_d across the switch (vs the killed IK's q_d extrapolated), max [rad]", np.nanmax(col["jump_rad"]),
         f"< {limits.failover_jump_rad:g}", np.nanmax(col["jump_rad"]) < limits.failover_jump_rad)
     row("  ... median [rad]", np.nanmedian(col["jump_rad"]))
-    if "jump_2pt_rad" in col:
-        row("  (the same against a line through the killed IK's last two q_d only, max / median [rad])",
-            f"{np.nanmax(col['jump_2pt_rad']):.3g} / {np.nanmedian(col['jump_2pt_rad']):.3g}", spec="s")
     row("  (q_d's plain change across the switch: the motion over the gap and the jump, max [rad])",
         col["change_rad"].max())
     row("  (a tick's step of q_d before the kill, max [rad])", col["tick_step_before_rad"].max())

@@ -156,9 +156,12 @@ class WbcNode(LifecycleNode):
         """Seed again from what the limbs hold now (as a restart does), carrying the active IK's state over if
         this standby followed one (a takeover), then tick and publish."""
         self._follow()
-        self._follow_solutions(False)  # (an active IK does not read its own solutions)
         self._takeover_solution = self._followed_solution
         self._followed_solution = None
+        if self._takeover_solution is None:
+            self._follow_solutions(False)  # (an active IK does not read its own solutions)
+        # (a takeover reads them until it starts: the killed IK's last solution can still be on its way into
+        # this process when the activation comes, within milliseconds of the kill)
         self._restart_seeding(seeds=self._takeover_solution is None)
         self.active = True
         self._activated_wall = time.monotonic()  # (the first solution's log says how long it took)
@@ -523,6 +526,9 @@ class WbcNode(LifecycleNode):
             self._take_seed_inputs()
             if self._takeover_solution is not None:
                 self._follow()  # kept for the takeover, applied once seeded
+                if self._followed_solution is not None and self._followed_solution[0] > self._takeover_solution[0]:
+                    self._takeover_solution = self._followed_solution  # (it came after the activation)
+                self._followed_solution = None
             else:
                 self._take_references()  # refused with a log until seeded, as they arrive
             self._try_start()
@@ -581,6 +587,7 @@ class WbcNode(LifecycleNode):
         for sampled in self._seed_inputs:
             self._sampler.unsubscribe(sampled)
         self._seed_inputs = []
+        self._follow_solutions(False)  # (a takeover read them until now; an active IK does not read its own)
         self.started = True
         self.next_tick = self.sim_time + self.dt
         self.last_tick_time = self.sim_time
