@@ -45,7 +45,7 @@ from pathlib import Path
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from lifecycle_msgs.msg import Transition
-from lifecycle_msgs.srv import ChangeState
+from lifecycle_msgs.srv import ChangeState, GetState
 from rcl_interfaces.msg import ParameterEvent
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -61,6 +61,7 @@ from coman_ros.sampled import InputSampler
 from coman_bringup.zygote import ForkedProcess, Zygote, ZygoteError
 
 NS = 1_000_000_000
+STATE_ANSWER_S = 2.0  # [wall] a get_state asked again after this long without an answer (one can be lost)
 STANDBY_START_AFTER_S = 2.0  # [wall] start the next standby even if the new active IK has not published yet
 STARTING, STANDBY, ACTIVATING, ACTIVE = "starting", "standby", "activating", "active"
 
@@ -74,7 +75,10 @@ class IkProcess:
     log_path: Path
     state: str = STARTING
     client: object = None
+    state_client: object = None  # its get_state
     pending: object = None  # the future of a ChangeState request in flight
+    asked_state: object = None  # the future of its GetState at start (False: answered)
+    asked_wall: float = 0.0
     dumped: bool = False  # its stacks were asked for (a start that did not end)
     ready_wall: float | None = None
     _log: object = field(default=None, repr=False)
@@ -171,7 +175,9 @@ class IkSupervisor(Node):
     def _spawn(self) -> IkProcess:
         self.generation += 1
         name = f"wbc_{self.generation}"
-        ros_args = ["--ros-args", "-r", f"__node:={name}", "--params-file", self.params_file, "-p", "autostart:=false"]
+        # it configures itself at its start, while DDS discovers it: its state is asked once its services are seen
+        ros_args = ["--ros-args", "-r", f"__node:={name}", "--params-file", self.params_file, "-p", "autostart:=false",
+                    "-p", "autoconfigure:=true"]
         for override in self.ik_parameters:
             ros_args += ["-p", override]
         for param in self.online.values():
@@ -194,6 +200,7 @@ class IkSupervisor(Node):
             how = "a new interpreter"
         ik = IkProcess(name, proc, started, log_path, _log=log)
         ik.client = self.create_client(ChangeState, f"/{name}/change_state")
+        ik.state_client = self.create_client(GetState, f"/{name}/get_state")
         self.get_logger().info(f"{name}: started (pid {proc.pid}, {how})")
         return ik
 
@@ -211,7 +218,8 @@ class IkSupervisor(Node):
     def _forget(self, ik: IkProcess) -> None:
         ik.proc.wait()
         ik._log.close()
-        self.destroy_client(ik.client)  # (DDS entities deleted: a few ms, never before a takeover's activation)
+        self.destroy_client(ik.client)
+        self.destroy_client(ik.state_client)  # (DDS entities deleted: a few ms, never before a takeover's activation)
 
     def _transition(self, ik: IkProcess, transition_id: int) -> None:
         ik.pending = ik.client.call_async(ChangeState.Request(transition=Transition(id=transition_id)))
@@ -280,6 +288,21 @@ class IkSupervisor(Node):
         """Move a starting IK through configure (and activate, for the active one) as its services answer."""
         if ik is None or ik.state in (ACTIVE, STANDBY) or not ik.alive():
             return
+        if ik.state == STARTING and ik.pending is None and ik.asked_state is not False:
+            # configured at its start (autoconfigure): once its state says so, no configure request is needed
+            now = time.monotonic()
+            if ik.asked_state is None or (not ik.asked_state.done() and now - ik.asked_wall > STATE_ANSWER_S):
+                if ik.state_client.service_is_ready() and ik.client.service_is_ready():
+                    ik.asked_state, ik.asked_wall = ik.state_client.call_async(GetState.Request()), now
+                return
+            if not ik.asked_state.done():
+                return
+            answer = ik.asked_state.result()
+            ik.asked_state = False  # (answered: asked once)
+            if answer is not None and answer.current_state.label == "inactive":
+                self._configured(ik, activate)
+                return
+            # not configured (its configure at start failed, or it has no autoconfigure): ask for it
         if ik.pending is None:
             if ik.client.service_is_ready():
                 self._transition(ik, Transition.TRANSITION_CONFIGURE if ik.state == STARTING
@@ -294,15 +317,18 @@ class IkSupervisor(Node):
             self._kill(ik)
             return
         if ik.state == STARTING:
-            ik.ready_wall = time.monotonic()
-            ik.state = ACTIVATING if activate else STANDBY
-            if ik.state == STANDBY:
-                self.get_logger().info(f"{ik.name}: standby (configured, inactive) "
-                                       f"{ik.ready_wall - ik.started_wall:.2f} s after its start")
-                self._note_standby_ready()
+            self._configured(ik, activate)
         elif ik.state == ACTIVATING:
             ik.state = ACTIVE
             self.get_logger().info(f"{ik.name}: active")
+
+    def _configured(self, ik: IkProcess, activate: bool) -> None:
+        ik.ready_wall = time.monotonic()
+        ik.state = ACTIVATING if activate else STANDBY
+        if ik.state == STANDBY:
+            self.get_logger().info(f"{ik.name}: standby (configured, inactive) "
+                                   f"{ik.ready_wall - ik.started_wall:.2f} s after its start")
+            self._note_standby_ready()
 
     def _stuck(self, ik: IkProcess) -> bool:
         """A standby still not configured `start_timeout_s` after its start: its Python stacks go to its log

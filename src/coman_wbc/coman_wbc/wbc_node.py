@@ -123,6 +123,9 @@ class WbcNode(LifecycleNode):
             for transition in (self.trigger_configure, self.trigger_activate):
                 if transition() != TransitionCallbackReturn.SUCCESS:
                     raise SystemExit(f"wbc: {transition.__name__} failed; see the log above")
+        elif self._param("autoconfigure"):
+            # (failed: it stays unconfigured and says why; a configure request may try again)
+            self.trigger_configure()
         else:
             self.get_logger().info("wbc: autostart false: unconfigured, waiting for the lifecycle transitions "
                                    "(ros2 lifecycle set /wbc configure, then activate)")
@@ -316,6 +319,8 @@ class WbcNode(LifecycleNode):
     def _declare_parameters(self):
         declare(self, "autostart", True, "configure and activate at start (false: wait for the lifecycle "
                 "transitions, e.g. a standby IK)", read_only=True)
+        declare(self, "autoconfigure", False, "with autostart false: configure at start, then wait inactive for "
+                "an activation (a standby's start: its configure runs while DDS discovers it)", read_only=True)
         declare(self, "rate", 250.0, "IK ticks per second of robot time [Hz]", low=10.0, high=1000.0)
         declare(self, "stack_file", "", "stack YAML ('' = config/wbc_stack.yaml)", read_only=True)
         declare(self, "backend", "daqp", "QP back-end: daqp | proxsuite | qpsolvers:<name>", read_only=True)
