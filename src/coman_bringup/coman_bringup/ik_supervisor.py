@@ -1,10 +1,11 @@
 """ik_supervisor: the whole-body IK as a pair, an active wbc_node and a hot standby, and the failover between them.
 
 The supervisor starts the IK processes itself (`wbc_1`, `wbc_2`, ... in order: a name is never used twice, so no
-dead node's name lingers beside a live one in `ros2 node list`), each `wbc_node` with `autostart:=false`, and
-drives them through their lifecycle services: the first is configured and activated, the next configured only
-(the standby: imported, constructed, subscribed, following the robot, coman_wbc.wbc_node). When the active IK
-dies it activates the standby and starts a new one.
+dead node's name lingers beside a live one in `ros2 node list`), each `wbc_node` with `autostart:=false` and
+`autoconfigure:=true` (it configures itself while DDS discovers it; its state is asked, and a configure sent only
+if it is not configured), and drives them through their lifecycle services: the first is activated, the next
+stays configured (the standby: imported, constructed, subscribed, following the robot, coman_wbc.wbc_node). When
+the active IK dies it activates the standby and starts a new one.
 
 Detection, two ways, whichever comes first:
 - the active process dies (kill -9, a crash): the supervisor polls it every `poll_s` of wall time, its pidfd
