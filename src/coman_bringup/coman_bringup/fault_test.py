@@ -418,10 +418,9 @@ def failover_cycle(run: FaultRun, pair: IkPair, k: int, cfg: FailoverCycle) -> d
     return {
         "cycle": k + 1, "killed": active, "took_over": standby, "new_standby": new_standby,
         "gap_s": float(first_new[0] - last_old[0]),
-        # the gap's two parts (robot time, the kill's as the recorder saw it): the killed IK's silence when it was
-        # killed (a tick late on a loaded machine), and the kill to the standby's first solution (the takeover)
-        "silent_at_kill_s": float(t_kill - last_old[0]),
-        "takeover_s": float(first_new[0] - t_kill),
+        # the gap's two parts in wall time (source timestamps and the kill: one clock, exact; the robot time of the
+        # kill is the recorder's newest state, which lags by up to tens of ms here): the killed IK's silence when
+        # it was killed (a tick late on a loaded machine), and the kill to the standby's first solution
         "killed_epoch": killed_system,  # (to read beside the logs' stamps)
         "silent_at_kill_wall_s": killed_system - source_last_old,
         "takeover_wall_s": source_first_new - killed_system,
@@ -1010,14 +1009,10 @@ def _failover_rows(rows, row, failover, limits: Limits) -> None:
     row("killed IK's last q_d -> standby's first, max [ms, robot time]", 1e3 * col["gap_s"].max(),
         f"<= {1e3 * limits.failover_gap_s:g}", col["gap_s"].max() <= limits.failover_gap_s)
     row("  ... median [ms, robot time]", 1e3 * np.median(col["gap_s"]))
-    row("  (of which the killed IK's silence at the kill, median / max [ms])",
-        f"{1e3 * np.median(col['silent_at_kill_s']):.3g} / {1e3 * col['silent_at_kill_s'].max():.3g}", spec="s")
-    row("  (and the kill -> the standby's first solution, median / max [ms])",
-        f"{1e3 * np.median(col['takeover_s']):.3g} / {1e3 * col['takeover_s'].max():.3g}", spec="s")
-    if "takeover_wall_s" in col:
-        row("  (the same two in wall time, median / max [ms])",
-            f"{1e3 * np.median(col['silent_at_kill_wall_s']):.3g} / {1e3 * col['silent_at_kill_wall_s'].max():.3g}, "
-            f"{1e3 * np.median(col['takeover_wall_s']):.3g} / {1e3 * col['takeover_wall_s'].max():.3g}", spec="s")
+    for key, label in (("silent_at_kill_wall_s", "of which the killed IK's silence at the kill"),
+                       ("takeover_wall_s", "and the kill -> the standby's first solution")):
+        row(f"  ({label}, median / max [ms, wall])",
+            f"{1e3 * np.median(col[key]):.3g} / {1e3 * col[key].max():.3g}", spec="s")
     row("jump of q_d across the switch (vs the killed IK's q_d extrapolated), max [rad]", np.nanmax(col["jump_rad"]),
         f"< {limits.failover_jump_rad:g}", np.nanmax(col["jump_rad"]) < limits.failover_jump_rad)
     row("  ... median [rad]", np.nanmedian(col["jump_rad"]))

@@ -217,10 +217,12 @@ class IkSupervisor(Node):
             ik.proc.send_signal(signal.SIGKILL)
 
     def _forget(self, ik: IkProcess) -> None:
+        """Wait for its exit, close its log, delete its clients (DDS entities: a few ms; a takeover calls this only
+        after the activation request is out)."""
         ik.proc.wait()
         ik._log.close()
         self.destroy_client(ik.client)
-        self.destroy_client(ik.state_client)  # (DDS entities deleted: a few ms, never before a takeover's activation)
+        self.destroy_client(ik.state_client)
 
     def _transition(self, ik: IkProcess, transition_id: int) -> None:
         ik.pending = ik.client.call_async(ChangeState.Request(transition=Transition(id=transition_id)))

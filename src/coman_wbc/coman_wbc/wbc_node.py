@@ -180,11 +180,14 @@ class WbcNode(LifecycleNode):
         else:
             self.get_logger().info(line)
 
-    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
-        self.active = False
-        for line in self._deferred_log:  # (deactivated before a first solution)
+    def _flush_deferred_log(self) -> None:
+        for line in self._deferred_log:
             self.get_logger().info(line)
         self._deferred_log.clear()
+
+    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self.active = False
+        self._flush_deferred_log()  # (deactivated before a first solution)
         self._follow_solutions(True)
         self.get_logger().info(f"wbc: inactive after {self.ticks} ticks: not publishing; model, stack and "
                                "subscriptions kept")
@@ -885,9 +888,7 @@ class WbcNode(LifecycleNode):
             if self._activated_wall is not None:
                 took_ms = 1e3 * (time.monotonic() - self._activated_wall)
                 self._activated_wall = None
-                for line in self._deferred_log:
-                    self.get_logger().info(line)
-                self._deferred_log.clear()
+                self._flush_deferred_log()
                 self.get_logger().info(f"first solution published {took_ms:.1f} ms (wall) after the activation, "
                                        f"at t = {self.sim_time:.3f} s")
         else:  # never reaches a joint: a non-finite q_d is a bug, report it loudly
