@@ -27,3 +27,14 @@ def test_the_jump_is_the_distance_from_the_killed_ik_s_extrapolated_q_d():
     assert trajectory_jump(old, on_track) < 1e-12
     assert abs(trajectory_jump(old, np.array([1.012, 0.0035, 1.0])) - 5e-4) < 1e-12
     assert np.isnan(trajectory_jump(old[:1], on_track))  # one solution of the old IK: no trajectory
+
+
+def test_the_jump_counts_the_motion_a_stalled_ik_s_ticks_integrate_not_their_robot_time():
+    # 4 ms ticks at 0.25 rad/s, then a host stall: ticks 31 ms apart, each integrating MAX_TICK_STRETCH = 4
+    # periods (16 ms, 0.004 rad); the standby's first, 22 ms after, integrates 16 ms as well: on the trajectory
+    t = np.array([1.000, 1.004, 1.008, 1.012, 1.043])
+    q = np.array([0.0, 0.001, 0.002, 0.003, 0.007])
+    old = np.column_stack([t, q])
+    assert trajectory_jump(old, np.array([1.065, 0.011])) < 1e-12
+    # (a stamp-proportional extrapolation would have put it at 0.007 + 0.004 * 22 / 31: a fake 1.2e-3 rad jump)
+    assert abs(trajectory_jump(old, np.array([1.065, 0.007 + 0.004 * 22 / 31])) - 0.004 * 9 / 31) < 1e-12

@@ -8,17 +8,13 @@ import signal
 import time
 
 import numpy as np
-import yaml
 
-from coman_bringup.env import config_file
 from coman_bringup.fault_test import FailoverCycle, IkPair, Limits, failover_cycle, start_graph
-from coman_wbc.wbc_node import MAX_TICK_STRETCH
 
 LIMITS = Limits()
 # What this test holds the takeover to: behaviour, with the margins of a shared 2-core VM. The issue's speed
 # targets (a gap of 20 ms, a new standby in 5 s) are figures of `coman fault-test --faults failover` (50 cycles,
 # docs/faults.md: median 4.5 ms, max 15 ms; 3.9 s, max 9.3 s), not of a timed test.
-IK_PERIOD_S = 1.0 / yaml.safe_load(config_file("wbc.yaml").read_text())["/**"]["ros__parameters"]["rate"]
 SETPOINT_TIMEOUT_S = 0.1  # the limbs' setpoint_timeout: a gap below it never makes them hold
 STANDBY_BACK_S = 30.0  # a new standby is there again (wall)
 
@@ -55,11 +51,9 @@ def test_a_killed_active_ik_is_replaced_by_the_standby_within_20ms_and_a_new_sta
         assert r["pelvis_drop_mm"] < LIMITS.pelvis_drop_mm, r
         # the wrist keeps moving: its task error after the switch as before it, within 2 mm
         assert abs(r["r_wrist_error_after_mm"] - r["r_wrist_error_before_mm"]) <= LIMITS.failover_error_mm, r
-        # the standby's first q_d continues the killed IK's motion (its q_d extrapolated to the standby's stamp),
-        # when its first tick can span the gap (a tick integrates at most MAX_TICK_STRETCH periods: after a longer
-        # gap the motion did stop meanwhile, the limbs holding the last q_d)
-        if r["gap_s"] <= MAX_TICK_STRETCH * IK_PERIOD_S:
-            assert r["jump_rad"] < 0.5 * r["tick_step_before_rad"], r
+        # the standby's first q_d continues the killed IK's motion (the q_d it would have published at the
+        # standby's stamp: fault_test.trajectory_jump)
+        assert r["jump_rad"] < 0.5 * r["tick_step_before_rad"], r
     assert [r["took_over"] for r in rows[1:]] == [r["new_standby"] for r in rows[:-1]]  # each new standby served
     assert len({r["killed"] for r in rows} | {r["took_over"] for r in rows}) == 3  # names are never reused
     log = graph.nodes["wbc_supervisor"].log_path.read_text()

@@ -30,6 +30,7 @@ import numpy as np
 
 from coman_bringup.background import BackgroundNode
 from coman_bringup.demo import REF_TIMEOUT_S, Demo, DemoError, Timing
+from coman_wbc.integrator import tick_span
 
 FAULTS = ("ik", "failover", "limb", "bridge", "offboard")
 # the IK's reference filter as the demo runs it (slow CoM), and the robot's limits the table checks against
@@ -359,14 +360,19 @@ def _error_norm_mm(errors: np.ndarray, t0: float, t1: float) -> float:
 
 
 def trajectory_jump(old: np.ndarray, first_new: np.ndarray) -> float:
-    """The jump of q_d across the switch: how far the standby's first q_d is from where the killed IK's q_d would
-    be at its stamp (its last two solutions [t, q_d] extrapolated linearly). While the wrist moves, q_d moves a
-    tick's step per IK tick whoever computes it, so the plain change across the switch is that motion over the
-    gap plus the jump; this is the jump. NaN without two solutions of the old IK."""
+    """The jump of q_d across the switch: how far the standby's first q_d is from the q_d the killed IK would have
+    published at its stamp. While the wrist moves, q_d moves a tick's step per IK tick whoever computes it, so the
+    plain change across the switch is that motion over the gap plus the jump; this is the jump. The killed IK's
+    q_d is extrapolated from its last two solutions [t, q_d] over the span its tick would have integrated
+    (coman_wbc.integrator.tick_span: the robot time since its last solution, at most MAX_TICK_STRETCH periods, the period
+    being the median spacing of its solutions): on a host that stalled it, its last step covered fewer periods
+    of motion than of robot time, and so would its next. NaN without two solutions of the old IK."""
     if len(old) < 2 or old[-1, 0] <= old[-2, 0]:
         return float("nan")
+    period = float(np.median(np.diff(old[-50:, 0])))
     (t_prev, q_prev), (t_last, q_last) = (old[-2, 0], old[-2, 1:]), (old[-1, 0], old[-1, 1:])
-    predicted = q_last + (q_last - q_prev) * (first_new[0] - t_last) / (t_last - t_prev)
+    scale = tick_span(first_new[0] - t_last, period) / tick_span(t_last - t_prev, period)
+    predicted = q_last + (q_last - q_prev) * scale
     return float(np.abs(first_new[1:] - predicted).max())
 
 

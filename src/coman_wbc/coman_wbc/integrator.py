@@ -7,6 +7,16 @@ import pinocchio as pin
 
 from .model import BASE_NQ
 
+# A tick integrates the robot time since the last one, but over at most MAX_TICK_STRETCH nominal periods (after a
+# stall the robot must not lurch) and at least MIN_TICK_SPAN of one.
+MAX_TICK_STRETCH = 4.0
+MIN_TICK_SPAN = 0.25
+
+
+def tick_span(elapsed_s: float, period_s: float) -> float:
+    """The span a tick integrates (q_d and the references), `elapsed_s` of robot time after the last one."""
+    return min(max(elapsed_s, MIN_TICK_SPAN * period_s), MAX_TICK_STRETCH * period_s)
+
 
 def integrate(model, q: np.ndarray, qdot: np.ndarray, dt: float, out: np.ndarray | None = None,
               clip: bool = True) -> np.ndarray:

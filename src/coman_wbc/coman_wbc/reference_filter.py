@@ -40,13 +40,11 @@ class _Axes:
         self.inp.control_interface = ControlInterface.Position
         self.done = True
 
-    def carry(self, velocity, lead_s: float = 0.0) -> None:
+    def carry(self, velocity) -> None:
         """Be moving at `velocity` now (e.g. the motion of the reference another IK was tracking, taken over),
-        from `lead_s` behind the position it was reset to, slowing to rest within the limits unless a new target
-        or velocity follows."""
-        velocity = np.asarray(velocity, dtype=float)
-        self.inp.current_position = list(np.asarray(self.inp.current_position) - velocity * lead_s)
-        self.inp.current_velocity = list(velocity)
+        from the position it was reset to, slowing to rest within the limits unless a new target or velocity
+        follows."""
+        self.inp.current_velocity = list(np.asarray(velocity, dtype=float))
         self.inp.current_acceleration = [0.0] * self.n
         self.target_velocity(np.zeros(self.n))
 
@@ -128,16 +126,13 @@ class PoseReferenceFilter:
         self.pose = pose.copy()
         self.twist[:] = 0.0
 
-    def carry(self, twist_world, lead_s: float = 0.0) -> None:
-        """Be moving at `twist_world` ([v, w], world frame), `lead_s` of that motion behind the pose it was reset
-        to, as a reference that was already moving (a takeover from another IK, whose last q_d realises its
-        reference one tick ahead): it slows to rest within the limits, unless a set_target or set_velocity that
-        follows starts from this motion."""
+    def carry(self, twist_world) -> None:
+        """Be moving at `twist_world` ([v, w], world frame) from the pose it was reset to, as a reference that
+        was already moving (a takeover from another IK, whose last q_d realises its reference): it slows to rest
+        within the limits, unless a set_target or set_velocity that follows starts from this motion."""
         twist_world = np.asarray(twist_world, dtype=float)
-        self._lin.carry(twist_world[:3], lead_s)
-        self._ang.carry(self._anchor.T @ twist_world[3:], lead_s)
-        self.pose.translation = np.asarray(self._lin.inp.current_position)
-        self.pose.rotation = self._anchor @ pin.exp3(np.asarray(self._ang.inp.current_position))
+        self._lin.carry(twist_world[:3])
+        self._ang.carry(self._anchor.T @ twist_world[3:])
         self.twist[:] = twist_world
 
     def _reanchor(self) -> None:
@@ -193,10 +188,9 @@ class PointReferenceFilter:
     def set_velocity(self, velocity) -> None:
         self._axes.target_velocity(velocity)
 
-    def carry(self, velocity, lead_s: float = 0.0) -> None:
-        """Be moving at `velocity`, `lead_s` behind the position it was reset to (see PoseReferenceFilter.carry)."""
-        self._axes.carry(velocity, lead_s)
-        self.position[:] = self._axes.inp.current_position
+    def carry(self, velocity) -> None:
+        """Be moving at `velocity` from the position it was reset to (see PoseReferenceFilter.carry)."""
+        self._axes.carry(velocity)
         self.velocity[:] = velocity
 
     @property
@@ -208,3 +202,55 @@ class PointReferenceFilter:
         self.position[:] = p
         self.velocity[:] = v
         return self.position
+
+
+class TaskReferences:
+    """The filtered references of an IK's tasks (name -> filter), and their hand-over to the IK each tick.
+
+    The IK tracks each reference as it was at the last tick, its velocity then as the feedforward, over the span
+    since (the tick's dt): with b = v_ref - (lambda/dt) e, q_d then lands on the reference at this tick's time,
+    and each step of q_d is the reference's motion over that tick's dt, however irregular the ticks. Handing
+    the IK the reference stepped to this tick's time instead, with the feedforward on top, lands q_d a span
+    ahead (at t + dt): its step is then the motion over 2 dt - dt_before, which turns back when a long tick is
+    followed by a short one (measured on a loaded host: a 10 ms tick then a 3 ms one reversed q_d, tripped the
+    chatter damping and put 6e-4 rad jumps in a takeover). So `hand_to(ik)` before the IK's cycle, then
+    `advance(dt)` after it.
+    """
+
+    def __init__(self):
+        self.filters: dict = {}
+        self._due: set[str] = set()  # tasks whose filter moved since the IK last took its reference
+
+    def clear(self) -> None:
+        self.filters.clear()
+        self._due.clear()
+
+    def moved(self, name: str) -> None:
+        """`name`'s filter state was changed outside `advance` (e.g. `carry`): the IK takes it at the next tick."""
+        self._due.add(name)
+
+    def hand_to(self, ik) -> None:
+        """Give the IK the references (and their velocities) that moved since the last tick; active tasks only."""
+        for name in self._due:
+            if ik.task(name).active:
+                f = self.filters[name]
+                if isinstance(f, PointReferenceFilter):
+                    ik.set_reference(name, f.position, f.velocity)
+                else:
+                    ik.set_reference(name, f.pose, f.twist)
+        self._due.clear()
+
+    def advance(self, ik, dt: float) -> list[tuple[str, RuntimeError]]:
+        """Step the moving filters of the active tasks by `dt` (to this tick's time, for the next tick). A filter
+        that fails holds where it is; returns those failures (task, error) for the caller to report."""
+        failed = []
+        for name, f in self.filters.items():
+            if f.moving and ik.task(name).active:
+                f.set_dt(dt)
+                try:
+                    f.step()
+                except RuntimeError as exc:  # never let a reference stop the IK: hold where the filter is
+                    failed.append((name, exc))
+                    f.reset(f.position if isinstance(f, PointReferenceFilter) else f.pose)
+                self._due.add(name)
+        return failed

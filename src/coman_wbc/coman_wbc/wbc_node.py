@@ -56,7 +56,8 @@ from coman_ros.stamp import header_seconds
 from coman_ros.throttle import ThrottledLogger
 from coman_wbc.base_estimation import BaseEstimator
 from coman_wbc.ik import WholeBodyIK
-from coman_wbc.reference_filter import PointReferenceFilter, PoseReferenceFilter
+from coman_wbc.integrator import tick_span
+from coman_wbc.reference_filter import PointReferenceFilter, PoseReferenceFilter, TaskReferences
 
 CARTESIAN_TOPICS = ("l_wrist", "r_wrist", "l_sole", "r_sole")
 SOLES = ("l_sole", "r_sole")
@@ -65,8 +66,6 @@ LEVEL_ONE = ("l_wrist", "r_wrist", "com", "swing_foot")  # tasks with their own 
 LOWER_LEVEL = ("postural", "min_effort")
 GAIN_TASKS = LEVEL_ONE + LOWER_LEVEL
 QUAT_NORM_TOLERANCE = 1e-3
-# a late tick integrates over at most this many nominal periods (after a stall the robot must not lurch)
-MAX_TICK_STRETCH = 4.0
 # The robot's clock (the /joint_states stamps) runs at most this many times faster than the wall clock (lockstep
 # runs below 1 on these machines, realtime at 1), plus a slack: a late IK takes queued, older states and then a
 # current one (realtime on a loaded machine: 0.15 s apart within 12 ms of wall time, measured). A stamp further
@@ -112,7 +111,8 @@ class WbcNode(LifecycleNode):
         # looks up its caller's source line), and a takeover's first solution waits for nothing.
         self._deferred_log: list[str] = []
         self.joint_states_input = None  # None: not configured (no model, stack or subscriptions)
-        self.filters: dict[str, object] = {}
+        self.references = TaskReferences()
+        self.filters = self.references.filters  # task -> its reference filter (the same dict)
         self.add_on_set_parameters_callback(self._validate_parameters)
         self.add_post_set_parameters_callback(self._apply_parameters)
         self.robot_clock = RobotClock()
@@ -235,7 +235,7 @@ class WbcNode(LifecycleNode):
             self.destroy_subscription(self._parameter_events)
             self._parameter_events = None
         self.joint_states_input = None
-        self.filters = {}
+        self.references.clear()
         for name in ("ik", "estimator"):
             if hasattr(self, name):
                 delattr(self, name)
@@ -298,7 +298,7 @@ class WbcNode(LifecycleNode):
         self.velocity_expiry: dict[str, float] = {}
         self.tick_times: list[float] = []
         self.damped = False  # the IK's chatter damping on at the last tick
-        self.filters = {}
+        self.references.clear()
         self._dry_cycle()
         self.get_logger().info(
             f"wbc: stack {self.ik.stack!r}; backend {p('backend')}, hierarchy {p('hierarchy')}; "
@@ -311,9 +311,9 @@ class WbcNode(LifecycleNode):
         without it, most of it first calls. The activation seeds everything again."""
         self._seed(self.desc.home.copy(), None)
         self.ik.tick(None, self.dt)
-        self._carry_motion(np.zeros(self.desc.n_joints), self.dt)
+        self._carry_motion(np.zeros(self.desc.n_joints))
         np.percentile(np.zeros(2), (50, 99))
-        self.filters = {}
+        self.references.clear()
 
     # ------------------------------------------------------------------ parameters
     def _param(self, name):
@@ -549,7 +549,7 @@ class WbcNode(LifecycleNode):
             elapsed = self.sim_time - self.last_tick_time
             self.last_tick_time = self.sim_time
             self.next_tick = max(self.next_tick + self.dt, self.sim_time + 0.5 * self.dt)
-            self._tick(min(max(elapsed, 0.25 * self.dt), MAX_TICK_STRETCH * self.dt))
+            self._tick(tick_span(elapsed, self.dt))
 
     def _check_clock(self, stamp: float, wall: float) -> str | None:
         """None if `stamp` (received at `wall`) may set the IK's clock: never backwards, never faster than the
@@ -604,14 +604,12 @@ class WbcNode(LifecycleNode):
         if takeover is not None:
             stamp, qdot_d = takeover
             if qdot_d is not None:
-                # (the span its first tick will integrate: as any tick, at least a quarter and at most MAX_TICK_STRETCH
-                # ticks; see run())
-                self._carry_motion(qdot_d, min(max(self.sim_time - stamp, 0.25 * self.dt), MAX_TICK_STRETCH * self.dt))
+                self._carry_motion(qdot_d)
             carried = self._carry_over()
             # a takeover ticks at once (the limbs are waiting for q_d), integrating from the last solution's stamp:
-            # q_d goes on where the active IK's would be now (MAX_TICK_STRETCH bounds that tick as any other);
-            # at the next joint state if no robot time has passed since that solution (a tick at its stamp would
-            # still integrate a quarter period, as every tick does at least: a step ahead of the trajectory)
+            # q_d goes on where the active IK's would be now (tick_span bounds that tick as any other); at the
+            # next joint state if no robot time has passed since that solution (a tick at its stamp would still
+            # integrate MIN_TICK_SPAN, as every tick does at least: a step ahead of the trajectory)
             self.next_tick = max(self.sim_time, stamp + 1e-6)
             self.last_tick_time = min(stamp, self.sim_time)
         else:
@@ -654,21 +652,21 @@ class WbcNode(LifecycleNode):
             for velocity in velocity_input.queued():
                 self._latest_reference[task] = ("velocity", velocity, now)
 
-    def _carry_motion(self, qdot_joints: np.ndarray, since_s: float) -> None:
+    def _carry_motion(self, qdot_joints: np.ndarray) -> None:
         """A takeover: each reference filter moves on as the active IK's references were moving (the twist its
         last q_d's velocities give the task's frame, the base moving as the contacts let it), instead of
-        starting from rest: a wrist moving on teleop keeps its speed through the switch. The active IK's q_d
-        stamped `since_s` ago realises the reference of its next tick (a tick brings the frame to the reference
-        it tracked plus that reference's motion over the tick, the feedback having nothing left to correct): so
-        each filter starts `since_s` of its motion behind that pose, and the takeover's first tick, integrating
-        over the same `since_s`, lands where the active IK's q_d would be now."""
+        starting from rest: a wrist moving on teleop keeps its speed through the switch. The active IK's last q_d
+        realises its references at that solution's stamp (see _tick), which are the poses the filters were reset
+        to: the takeover's first tick, integrating over the span since that stamp, lands where the active IK's
+        q_d would be now."""
         v = self.ik.velocity_with_contacts(qdot_joints)
         for name, f in self.filters.items():
             if not self.ik.task(name).active:
                 continue
             twist = self.ik.twist(name, v)
             if twist is not None and np.isfinite(twist).all():
-                f.carry(twist, lead_s=since_s)
+                f.carry(twist)
+                self.references.moved(name)
 
     def _carry_over(self) -> str:
         """After seeding from the active IK's last solution (a takeover): the latest reference of each task
@@ -728,6 +726,7 @@ class WbcNode(LifecycleNode):
 
     def _make_filters(self):
         p = self._param
+        self.references.clear()  # (the IK holds the present poses, where the filters start)
         state = self.ik.model.update(self.ik.q)
         for name in ("l_wrist", "r_wrist", "swing_foot"):
             f = PoseReferenceFilter(self.dt, p("max_linear_velocity"), p("max_linear_acceleration"),
@@ -846,26 +845,15 @@ class WbcNode(LifecycleNode):
                 f = self.filters[task]
                 f.set_velocity(np.zeros(3)) if task == "com" else f.set_velocity(np.zeros(3), np.zeros(3))
                 del self.velocity_expiry[task]
-        for name, f in self.filters.items():
-            if not ik.task(name).active:
-                continue
-            if f.moving:
-                f.set_dt(dt)
-                try:
-                    f.step()
-                except RuntimeError as exc:  # never let a reference stop the IK: hold where the filter is
-                    self.log.warn(f"filter_{name}", f"{name}: reference trajectory failed ({exc}); holding")
-                    f.reset(f.pose) if name != "com" else f.reset(f.position)
-                if name == "com":
-                    ik.set_reference(name, f.position, f.velocity)
-                else:
-                    ik.set_reference(name, f.pose, f.twist)
+        self.references.hand_to(ik)  # (the references at the last tick: see TaskReferences)
         try:
             ik.tick(None, dt)
         except Exception as exc:  # the library never should; if it does, hold q_d (qdot = 0) and say so
             self.failures += 1
             self.log.warn("tick", f"IK cycle failed ({exc}); holding q_d")
             ik.qdot[:] = 0.0
+        for name, exc in self.references.advance(ik, dt):
+            self.log.warn(f"filter_{name}", f"{name}: reference trajectory failed ({exc}); holding")
         if ik.status.zeroed:
             self.failures += 1
             self.log.warn("status", f"IK cycle not solved: {ik.status.message}; qdot = 0")
