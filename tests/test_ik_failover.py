@@ -6,6 +6,7 @@ from __future__ import annotations
 import os
 import signal
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -36,7 +37,11 @@ def test_a_killed_active_ik_is_replaced_by_the_standby_within_20ms_and_a_new_sta
     fault_run.wait_ik_running()
     fault_run.hold_for(0.5)
     pair = IkPair(fault_run)
-    active, _, standby = pair.wait_pair()
+    active, active_pid, standby = pair.wait_pair()
+    # the IKs talk over loopback UDP, not Fast DDS's shared memory, which a kill -9 can leave unusable to the
+    # others (coman_bringup.env.ik_transport_env); the rest of the graph does use it
+    assert "/dev/shm/fastrtps" not in Path(f"/proc/{active_pid}/maps").read_text()
+    assert "/dev/shm/fastrtps" in Path(f"/proc/{graph.nodes['sim_bridge'].proc.pid}/maps").read_text()
     # a parameter set online on the active IK is the standby's too, and every later IK's
     assert ParameterSetter(fault_run.rec.node, f"/{active}").set("posture_beta", 0.8) == (True, "")
     assert fault_run.rec.wait_for(lambda: _parameter(fault_run, standby, "posture_beta") == 0.8, 10.0)

@@ -20,7 +20,7 @@ logs = Path(sys.argv[1])
 out = {"owner_session": os.getsid(0)}
 zygote = Zygote("zygote_child")
 out["zygote_pid"] = zygote.pid
-done = zygote.spawn(["first", "exit", "3"], logs / "first.log", "first")
+done = zygote.spawn(["first", "exit", "3"], logs / "first.log", "first", env={"COMAN_ZYGOTE_TEST": "given"})
 sleeper = zygote.spawn(["second", "sleep", "30"], logs / "second.log", "second")
 broken = zygote.spawn(["third", "raise"], logs / "third.log", "third")
 out["sleeper_running"] = sleeper.poll() is None
@@ -73,3 +73,6 @@ def test_forked_processes_behave_as_started_ones_and_outlive_the_zygote(tmp_path
     assert out["sleeper_terminated"] == -1  # ended (its pidfd says so); its status died with the zygote
     first = (tmp_path / "first.log").read_text()
     assert first.startswith("argv first exit 3;")  # its output in its log, its argv as given
+    # the variables given to its spawn, its own (the IKs' transport: coman_bringup.env.ik_transport_env)
+    assert "COMAN_ZYGOTE_TEST given" in first
+    assert "COMAN_ZYGOTE_TEST None" in (tmp_path / "second.log").read_text()

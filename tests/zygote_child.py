@@ -7,7 +7,8 @@ import time
 
 
 def main(argv) -> int:
-    print(f"argv {' '.join(argv)}; session {os.getsid(0)}; parent {os.getppid()}", flush=True)
+    print(f"argv {' '.join(argv)}; session {os.getsid(0)}; parent {os.getppid()}; "
+          f"COMAN_ZYGOTE_TEST {os.environ.get('COMAN_ZYGOTE_TEST')}", flush=True)
     if argv[1] == "exit":
         return int(argv[2])
     if argv[1] == "raise":

@@ -59,6 +59,7 @@ from coman_ros.params import declare
 from coman_ros.run import run_node
 from coman_ros.sampled import InputSampler
 
+from coman_bringup.env import ik_transport_env
 from coman_bringup.zygote import ForkedProcess, Zygote, ZygoteError
 
 NS = 1_000_000_000
@@ -118,6 +119,7 @@ class IkSupervisor(Node):
         """`zygote`: forks the IK processes (None: each a new interpreter)."""
         super().__init__("wbc_supervisor")
         self._zygote = zygote
+        self._ik_env = ik_transport_env()  # the IKs on loopback UDP, not shared memory (env.ik_transport_env)
         # A live IK starved of CPU for a moment (a new standby's start-up beside it, in a fresh clone whose
         # imports also compile) was measured silent for 13-99 ms of robot time in lockstep and over 0.5 s of wall
         # time: a silence counts only once it lasts both `silence_s` of robot time and `silence_wall_s` of wall
@@ -191,13 +193,14 @@ class IkSupervisor(Node):
         try:
             if self._zygote is None:
                 raise ZygoteError("no zygote")
-            proc = self._zygote.spawn([name, *ros_args], log_path, name)
+            proc = self._zygote.spawn([name, *ros_args], log_path, name, env=self._ik_env)
         except ZygoteError as err:
             if self._zygote is not None:
                 self.get_logger().warning(f"{err}: starting {name} as a new interpreter")
                 self._zygote = None
             proc = subprocess.Popen([sys.executable, "-m", "coman_wbc.wbc_node", *ros_args], stdout=log,
-                                    stderr=subprocess.STDOUT, start_new_session=True)
+                                    stderr=subprocess.STDOUT, start_new_session=True,
+                                    env={**os.environ, **self._ik_env})
             how = "a new interpreter"
         ik = IkProcess(name, proc, started, log_path, _log=log)
         ik.client = self.create_client(ChangeState, f"/{name}/change_state")

@@ -9,7 +9,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from coman_bringup.env import config_file, graph_env
+from coman_bringup.env import LOCALHOST_PROFILE, config_file, graph_env, ik_transport_env
 from coman_description import LIMBS
 
 # executable name -> module run with `python -m` (the same entry points as the console scripts)
@@ -95,7 +95,7 @@ class NodeProcess:
 class Graph:
     """A set of node processes sharing one ROS_DOMAIN_ID and log directory."""
 
-    def __init__(self, domain_id: int, run_dir: Path, profile: str = "fastdds_localhost.xml"):
+    def __init__(self, domain_id: int, run_dir: Path, profile: str = LOCALHOST_PROFILE):
         self.domain_id = domain_id
         self.run_dir = Path(run_dir)
         self.env = graph_env(domain_id, self.run_dir / "ros_logs", profile=profile)
@@ -104,12 +104,12 @@ class Graph:
 
 
     def add(self, name: str, executable: str, params_files=(), params=None, namespace=None,
-            node_name=None, args=()) -> NodeProcess:
+            node_name=None, args=(), env=None) -> NodeProcess:
         """Start `executable` as process `name` (node name `node_name` or `name`, in `namespace`; `node_name`
-        False: the executable names its nodes)."""
+        False: the executable names its nodes; `env`: variables of its own over the graph's)."""
         argv = node_argv(executable, params_files, params, name=None if node_name is False else node_name or name,
                          namespace=namespace, args=args)
-        node = NodeProcess(name, argv, self.env, self.run_dir / "logs" / f"{name}.log")
+        node = NodeProcess(name, argv, {**self.env, **(env or {})}, self.run_dir / "logs" / f"{name}.log")
         self.nodes[name] = node
         return node.start()
 
@@ -133,7 +133,7 @@ class Graph:
         return self.add("cartesian_stiffness", "cartesian_stiffness_node", (), params)
 
     def add_wbc(self, params=None, params_files=("wbc.yaml",)) -> NodeProcess:
-        return self.add("wbc", "wbc_node", params_files, params)
+        return self.add("wbc", "wbc_node", params_files, params, env=ik_transport_env(self.env))
 
     def add_ik_pair(self, ik_params=None, params=None) -> NodeProcess:
         """The IK as an active wbc_node and a hot standby, started and failed over by ik_supervisor (`params` its
@@ -160,7 +160,7 @@ class Graph:
     def restart(self, name: str) -> NodeProcess:
         old = self.nodes[name]
         old.stop()
-        node = NodeProcess(name, old.argv, self.env, old.log_path)
+        node = NodeProcess(name, old.argv, old.env, old.log_path)
         self.nodes[name] = node
         return node.start()
 

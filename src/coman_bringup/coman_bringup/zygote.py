@@ -56,11 +56,13 @@ class Zygote:
         self._exits: dict[int, int] = {}  # pid -> status of children whose ForkedProcess is not known yet
         self.alive = True
 
-    def spawn(self, argv: list[str], log_path: Path, name: str, timeout_s: float = 5.0) -> ForkedProcess:
-        """A child running `module.main(argv)` (argv[0] the program name), its output appended to `log_path`."""
+    def spawn(self, argv: list[str], log_path: Path, name: str, timeout_s: float = 5.0,
+              env: dict | None = None) -> ForkedProcess:
+        """A child running `module.main(argv)` (argv[0] the program name), its output appended to `log_path`, with
+        the variables `env` set over the zygote's environment."""
         if not self.alive:
             raise ZygoteError("the zygote has exited")
-        self._send({"argv": list(argv), "log": str(log_path), "name": name})
+        self._send({"argv": list(argv), "log": str(log_path), "name": name, "env": dict(env or {})})
         end = time.monotonic() + timeout_s
         while True:
             for reply in self._receive(max(0.0, end - time.monotonic())):
@@ -275,6 +277,7 @@ def _fork_child(module, request: dict, inherited) -> int:
                 comm.write(request["name"][:15])
         except OSError:
             pass
+        os.environ.update(request.get("env") or {})  # (before main: rclpy and DDS read them at their start)
         sys.argv = list(request["argv"])
         status = module.main(sys.argv)
     except SystemExit as exit_:

@@ -12,7 +12,7 @@ from launch.conditions import IfCondition, UnlessCondition
 from launch.substitutions import LaunchConfiguration, PythonExpression
 from launch_ros.actions import Node
 
-from coman_bringup.env import config_file, graph_settings
+from coman_bringup.env import config_file, graph_settings, ik_transport_env
 from coman_description.robot import LIMBS
 
 
@@ -42,7 +42,7 @@ def generate_launch_description():
     ik = LaunchConfiguration("ik")
     standby = LaunchConfiguration("standby")
     actions.append(Node(package="coman_wbc", executable="wbc_node", name="wbc", output="screen",
-                        parameters=[str(config_file("wbc.yaml"))],
+                        parameters=[str(config_file("wbc.yaml"))], additional_env=ik_transport_env(graph_settings()),
                         condition=IfCondition(PythonExpression(["'", ik, "' == 'true' and '", standby, "' != 'true'"]))))
     # the pair: ik_supervisor starts the IKs (wbc_1, wbc_2, ...) itself, as their parent (docs/faults.md)
     actions.append(Node(package="coman_bringup", executable="ik_supervisor", name="wbc_supervisor", output="screen",
