@@ -153,24 +153,28 @@ def test_follows_the_solution_and_holds_the_last_setpoint_when_it_stops(graph, r
     np.testing.assert_allclose(command.velocity, 0.1)
     assert (np.asarray(command.effort) != 0.0).any()
     # the IK dies: after setpoint_timeout (0.1 s) of robot time the velocity drops, not before; the position
-    # stays. The last solution is sent once more now, after the command answering the state t arrived (the ones
-    # `repeat` sent may all have been taken ticks earlier, when the limb answered before any resend: a fresh clone
-    # then saw the drop 98 ms after t); it is taken at the tick of t + 0.001 or, if it comes after that state,
-    # of t + 0.002, and a solution's time is the limb's clock when it is taken, the stamp of the state before:
-    # t or t + 0.001. So the velocity stays through t + 0.098 (0.098 s after t: below the timeout, with a step
-    # of margin for float rounding) and is 0 from t + 0.102 (0.101 s after t + 0.001: above it)
-    send_solution()
-    last_sent = t
+    # stays. Its last solution is one the limb has not had (1 mrad further), so the command shows which state's
+    # tick took it: the DDS delivery of a message can take longer than the 2-3 ticks a fresh clone's loaded
+    # machine gives it (it once did, and the drop came "98 ms" after a solution the limb had not yet taken). A
+    # solution's time is the limb's clock when it is taken, the stamp of the state before the tick that took it:
+    # `taken` - 0.001. So the velocity stays through `taken` + 0.097 (0.098 s after it: below the timeout, with a
+    # step of margin for float rounding) and is 0 from `taken` + 0.101 (0.102 s after it: above it)
+    last = target + 0.001
+    bridge.publish_solution(DESC.joint_names, last, velocity)
+    while not np.allclose(command.position, last[index]):
+        t = round(t + 0.001, 6)
+        command = bridge.step(t, q)
+    taken = t
     velocities = {}
     for k in range(1, 151):
-        command = bridge.step(round(last_sent + 0.001 * k, 6), q)
+        command = bridge.step(round(taken + 0.001 * k, 6), q)
         velocities[k] = np.asarray(command.velocity)
-        np.testing.assert_array_equal(command.position, target[index])
+        np.testing.assert_array_equal(command.position, last[index])
     for k, velocity in velocities.items():
-        if k <= 98:
-            np.testing.assert_allclose(velocity, 0.1, err_msg=f"qdot_d dropped {k} ms after the last solution")
-        elif k >= 102:
-            np.testing.assert_array_equal(velocity, 0.0, err_msg=f"qdot_d still set {k} ms after the last solution")
+        if k <= 97:
+            np.testing.assert_allclose(velocity, 0.1, err_msg=f"qdot_d dropped {k} ms after the solution was taken")
+        elif k >= 101:
+            np.testing.assert_array_equal(velocity, 0.0, err_msg=f"qdot_d still set {k} ms after the solution was taken")
 
 
 def test_rejects_malformed_solutions_keeps_the_setpoint_and_finite_torques(graph, ros_node):
