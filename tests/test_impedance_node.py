@@ -26,6 +26,7 @@ DESC = load_description()
 GAINS = yaml.safe_load((Path(__file__).resolve().parents[1] / "config" / "impedance.yaml").read_text())["/**"][
     "ros__parameters"]
 QOS = QoSProfile(depth=1)
+MAX_STEPS = 3000  # robot steps a test waits for a solution to be taken (3 s of robot time)
 TIMEOUT_S = 20.0  # start-up of a Python process with rclpy and pinocchio on a loaded 2-core machine
 
 
@@ -95,8 +96,11 @@ class Bridge:
         """Like the bridge before every limb is up: state stamped 0, re-sent until the limb answers."""
         return self.step(0.0, q)
 
-    def publish_solution(self, names, position, velocity) -> None:
+    def publish_solution(self, names, position, velocity, t: float | None = None) -> None:
+        """A solution, stamped `t` (the robot's time, as the IK stamps them) or unstamped."""
         msg = JointState()
+        if t is not None:
+            msg.header.stamp = stamp(t)
         msg.name = list(names)
         msg.position = [float(v) for v in position]
         msg.velocity = [float(v) for v in velocity]
@@ -133,43 +137,57 @@ def test_answers_every_joint_state_with_its_stamp_and_starts_bumpless(graph, ros
 
 
 def test_follows_the_solution_and_holds_the_last_setpoint_when_it_stops(graph, ros_node):
+    """The solutions are stamped with the robot's time, as the IK's are (the limb refuses one 0.5 s off it), and
+    each one sent is distinct, so the command shows which the limb took: a reliable sample that the shared-memory
+    transport drops under load is sent again only at the writer's next heartbeat, up to seconds later (a fresh
+    clone saw solutions arrive ~1 s late), and a timeout is measured from the take of the newest one sent."""
     limb = "right_arm"
     graph.add_impedance(limb)
     bridge = Bridge(ros_node, limb)
     index = DESC.limb_index(limb)
     q = DESC.home.copy()
     bridge.start(q)
-    target = DESC.home + 0.05
     velocity = np.full(DESC.n_joints, 0.1)
+    sent = []
 
-    def send_solution():
-        bridge.publish_solution(DESC.joint_names, target, velocity)
+    def send_solution(t):
+        sent.append(DESC.home + 0.05 + 1e-6 * len(sent))  # (distinct: 1 urad apart)
+        bridge.publish_solution(DESC.joint_names, sent[-1], velocity, t)
 
-    t = 0.001
-    command = bridge.step(t, q, repeat=send_solution)
-    while not np.allclose(command.position, target[index]):  # the solution may come after the state
-        t += 0.001
-        command = bridge.step(t, q, repeat=send_solution)
+    def took(command, solution) -> bool:
+        return np.allclose(command.position, solution[index], rtol=0.0, atol=1e-9)
+
+    # follow: a solution each step until the limb holds one of them
+    t = 0.0
+    for _ in range(MAX_STEPS):
+        t = round(t + 0.001, 6)
+        send_solution(t)
+        command = bridge.step(t, q)
+        if any(took(command, solution) for solution in sent):
+            break
+    else:
+        raise AssertionError(f"no solution taken in {MAX_STEPS} steps")
     np.testing.assert_allclose(command.velocity, 0.1)
     assert (np.asarray(command.effort) != 0.0).any()
-    # the IK dies: after setpoint_timeout (0.1 s) of robot time the velocity drops, not before; the position
-    # stays. Its last solution is one the limb has not had (1 mrad further), so the command shows which state's
-    # tick took it: the DDS delivery of a message can take longer than the 2-3 ticks a fresh clone's loaded
-    # machine gives it (it once did, and the drop came "98 ms" after a solution the limb had not yet taken). A
-    # solution's time is the limb's clock when it is taken, the stamp of the state before the tick that took it:
-    # `taken` - 0.001. So the velocity stays through `taken` + 0.097 (0.098 s after it: below the timeout, with a
-    # step of margin for float rounding) and is 0 from `taken` + 0.101 (0.102 s after it: above it)
-    last = target + 0.001
-    bridge.publish_solution(DESC.joint_names, last, velocity)
-    while not np.allclose(command.position, last[index]):
+    # the IK dies (nothing sent from here): once the newest solution sent is taken, no other can follow it (one
+    # writer: in order), and its time is the limb's clock when taken, the stamp of the state before the tick
+    # that took it: `taken` - 0.001
+    for _ in range(MAX_STEPS):
+        if took(command, sent[-1]):
+            break
         t = round(t + 0.001, 6)
         command = bridge.step(t, q)
+    else:
+        raise AssertionError(f"the last solution sent not taken in {MAX_STEPS} steps")
     taken = t
+    # after setpoint_timeout (0.1 s) of robot time the velocity drops, not before; the position stays: the
+    # velocity stays through `taken` + 0.097 (0.098 s after the solution's time: below the timeout, with a step of
+    # margin for float rounding) and is 0 from `taken` + 0.101 (0.102 s after it: above it)
     velocities = {}
     for k in range(1, 151):
         command = bridge.step(round(taken + 0.001 * k, 6), q)
         velocities[k] = np.asarray(command.velocity)
-        np.testing.assert_array_equal(command.position, last[index])
+        np.testing.assert_array_equal(command.position, sent[-1][index])
     for k, velocity in velocities.items():
         if k <= 97:
             np.testing.assert_allclose(velocity, 0.1, err_msg=f"qdot_d dropped {k} ms after the solution was taken")
