@@ -138,9 +138,9 @@ def test_answers_every_joint_state_with_its_stamp_and_starts_bumpless(graph, ros
 
 def test_follows_the_solution_and_holds_the_last_setpoint_when_it_stops(graph, ros_node):
     """The solutions are stamped with the robot's time, as the IK's are (the limb refuses one 0.5 s off it), and
-    each one sent is distinct, so the command shows which the limb took: a reliable sample that the shared-memory
-    transport drops under load is sent again only at the writer's next heartbeat, up to seconds later (a fresh
-    clone saw solutions arrive ~1 s late), and a timeout is measured from the take of the newest one sent."""
+    each one sent is distinct, so the command shows which the limb took: a fresh clone's loaded run saw a
+    solution arrive ~1 s late (most likely a reliable sample dropped by the shared-memory transport and sent
+    again at the writer's next heartbeat), and a timeout is measured from the take of the newest one sent."""
     limb = "right_arm"
     graph.add_impedance(limb)
     bridge = Bridge(ros_node, limb)
