@@ -364,9 +364,9 @@ def trajectory_jump(old: np.ndarray, first_new: np.ndarray) -> float:
     published at its stamp. While the wrist moves, q_d moves a tick's step per IK tick whoever computes it, so the
     plain change across the switch is that motion over the gap plus the jump; this is the jump. The killed IK's
     q_d is extrapolated from its last two solutions [t, q_d] over the span its tick would have integrated
-    (coman_wbc.integrator.tick_span: the robot time since its last solution, at most MAX_TICK_STRETCH periods, the period
-    being the median spacing of its solutions): on a host that stalled it, its last step covered fewer periods
-    of motion than of robot time, and so would its next. NaN without two solutions of the old IK."""
+    (coman_wbc.integrator.tick_span: the robot time since its last solution, at most MAX_TICK_STRETCH periods,
+    the period being the median spacing of its solutions): on a host that stalled it, its last step covered
+    fewer periods of motion than of robot time, and so would its next. NaN without two solutions of the old IK."""
     if len(old) < 2 or old[-1, 0] <= old[-2, 0]:
         return float("nan")
     period = float(np.median(np.diff(old[-50:, 0])))

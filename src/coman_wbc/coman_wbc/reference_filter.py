@@ -155,6 +155,15 @@ class PoseReferenceFilter:
     def moving(self) -> bool:
         return not (self._lin.done and self._ang.done)
 
+    @property
+    def reference(self) -> tuple:
+        """(pose, twist): what the IK's task tracks, and its feed-forward."""
+        return self.pose, self.twist
+
+    def hold(self) -> None:
+        """Stop where it is (at rest)."""
+        self.reset(self.pose)
+
     def step(self) -> pin.SE3:
         p, v = self._lin.step()
         r, w = self._ang.step()
@@ -197,6 +206,15 @@ class PointReferenceFilter:
     def moving(self) -> bool:
         return not self._axes.done
 
+    @property
+    def reference(self) -> tuple:
+        """(position, velocity): what the IK's task tracks, and its feed-forward."""
+        return self.position, self.velocity
+
+    def hold(self) -> None:
+        """Stop where it is (at rest)."""
+        self.reset(self.position)
+
     def step(self) -> np.ndarray:
         p, v = self._axes.step()
         self.position[:] = p
@@ -220,6 +238,7 @@ class TaskReferences:
     def __init__(self):
         self.filters: dict = {}
         self._due: set[str] = set()  # tasks whose filter moved since the IK last took its reference
+        self._failed: list[tuple[str, RuntimeError]] = []  # (advance's answer, reused every tick)
 
     def clear(self) -> None:
         self.filters.clear()
@@ -233,17 +252,15 @@ class TaskReferences:
         """Give the IK the references (and their velocities) that moved since the last tick; active tasks only."""
         for name in self._due:
             if ik.task(name).active:
-                f = self.filters[name]
-                if isinstance(f, PointReferenceFilter):
-                    ik.set_reference(name, f.position, f.velocity)
-                else:
-                    ik.set_reference(name, f.pose, f.twist)
+                ik.set_reference(name, *self.filters[name].reference)
         self._due.clear()
 
     def advance(self, ik, dt: float) -> list[tuple[str, RuntimeError]]:
         """Step the moving filters of the active tasks by `dt` (to this tick's time, for the next tick). A filter
-        that fails holds where it is; returns those failures (task, error) for the caller to report."""
-        failed = []
+        that fails holds where it is; returns those failures (task, error) for the caller to report (a list
+        reused by the next call)."""
+        failed = self._failed
+        failed.clear()
         for name, f in self.filters.items():
             if f.moving and ik.task(name).active:
                 f.set_dt(dt)
@@ -251,6 +268,6 @@ class TaskReferences:
                     f.step()
                 except RuntimeError as exc:  # never let a reference stop the IK: hold where the filter is
                     failed.append((name, exc))
-                    f.reset(f.position if isinstance(f, PointReferenceFilter) else f.pose)
+                    f.hold()
                 self._due.add(name)
         return failed

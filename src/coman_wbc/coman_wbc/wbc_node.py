@@ -656,7 +656,7 @@ class WbcNode(LifecycleNode):
         """A takeover: each reference filter moves on as the active IK's references were moving (the twist its
         last q_d's velocities give the task's frame, the base moving as the contacts let it), instead of
         starting from rest: a wrist moving on teleop keeps its speed through the switch. The active IK's last q_d
-        realises its references at that solution's stamp (see _tick), which are the poses the filters were reset
+        realises its references at that solution's stamp (see TaskReferences), which are the poses the filters were reset
         to: the takeover's first tick, integrating over the span since that stamp, lands where the active IK's
         q_d would be now."""
         v = self.ik.velocity_with_contacts(qdot_joints)
