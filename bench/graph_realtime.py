@@ -7,7 +7,7 @@ For each run it prints the real-time factor, CPU per process (user+system from /
 watchdog trips and paced waits the bridge logged, whether COMAN fell, and the latency from /joint_states to
 each limb's command. The CPU window comes first, with only `--echo`'s passive typed subscriber of /joint_states
 and /ground_truth/odom attached (what `ros2 topic echo` costs; its CPU is printed apart from the graph's); the
-latency window follows, with this process subscribed to /joint_states and the five commands (raw), so that its
+latency window follows, with this process subscribed to /joint_states and the limbs' commands (raw), so that its
 own load does not count in the CPU figures.
 
     .venv/bin/python bench/graph_realtime.py [--mode paced|realtime|lockstep] [--ik] [--echo] [--seconds 20]
@@ -33,7 +33,7 @@ import numpy as np
 
 from coman_bringup.env import apply_to_this_process
 from coman_bringup.processes import Graph
-from coman_description import LIMBS
+from coman_description import LIMBS, load_description
 
 CLK = os.sysconf("SC_CLK_TCK")
 ROOT = Path(__file__).resolve().parents[1]
@@ -107,15 +107,19 @@ class Probe:
         return self.robot_time - t0, time.perf_counter() - w0
 
     def latencies(self, seconds: float) -> dict[str, np.ndarray]:
-        """/joint_states -> /impedance/<limb>/command [s] per limb, both received here (raw, EventsExecutor)."""
+        """/joint_states -> each limb's command [s], both received here (raw, EventsExecutor). The commands come on
+        /impedance/command (one message per impedance process, coman_ros.limb_command), or on one topic per limb
+        in trees before it (a --baseline): both are read."""
         from sensor_msgs.msg import JointState
 
         from coman_ros.cdr import JointStateDecoder
+        from coman_ros.limb_command import COMMAND_TOPIC, CommandLayouts
         from coman_ros.run import make_executor
 
         arrivals: dict[int, float] = {}
         result = {limb: [] for limb in LIMBS}
-        decoders = {topic: JointStateDecoder() for topic in ("js",) + LIMBS}
+        decoders = {topic: JointStateDecoder(len(LIMBS)) for topic in ("js", "command") + LIMBS}
+        layouts = CommandLayouts(load_description())
 
         def on_js(data):
             arrivals[decoders["js"].decode(data).stamp_ns] = time.perf_counter()
@@ -125,7 +129,15 @@ class Probe:
             if t0 is not None:
                 result[limb].append(time.perf_counter() - t0)
 
-        subs = [self.node.create_subscription(JointState, "/joint_states", on_js, 10, raw=True)]
+        def on_command(data):
+            msg = decoders["command"].decode(data)
+            t0, layout = arrivals.get(msg.stamp_ns), layouts.of(msg.name)
+            if t0 is not None and not isinstance(layout, str):
+                for limb in layout[0]:
+                    result[limb].append(time.perf_counter() - t0)
+
+        subs = [self.node.create_subscription(JointState, "/joint_states", on_js, 10, raw=True),
+                self.node.create_subscription(JointState, COMMAND_TOPIC, on_command, 10, raw=True)]
         subs += [self.node.create_subscription(JointState, f"/impedance/{limb}/command",
                                                lambda d, k=limb: on_cmd(k, d), 10, raw=True) for limb in LIMBS]
         executor = make_executor(self.context)

@@ -5,8 +5,8 @@ step, as serialized bytes) and, for `--node bridge`, the five limbs (a command a
 under test is the real one (`impedance_node` of a limb, `impedance_limbs` of all five with `--node limbs`,
 `wbc_node`, or `sim_bridge_node`), from this checkout or from a git commit (`--baseline REF`, a temporary
 worktree), alternately in one run. Printed: the node's CPU (user+system, /proc) per second, per message it
-answered and per state answered (the limbs' process answers each state with five commands), and its answers
-per second.
+answered and per state answered (the limbs' process answers each state with one /impedance/command; with five,
+one per limb, before coman_ros.limb_command), and its answers per second.
 
     .venv/bin/python bench/node_tick.py --node left_leg --seconds 10 --baseline af825e9 --rounds 2
     .venv/bin/python bench/node_tick.py --node limbs --seconds 10
@@ -18,6 +18,7 @@ machine's contention.
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import os
 import subprocess
 import sys
@@ -69,13 +70,20 @@ def drive(seconds: float, answer_limbs: bool) -> None:
     def on_answer(data):
         answers["n"] += 1
 
+    # The limbs' commands: one topic for all (coman_ros.limb_command, one message per process), or one per limb in
+    # trees before it (this driver runs on the tree under test's packages).
+    if importlib.util.find_spec("coman_ros.limb_command") is not None:
+        from coman_ros.limb_command import COMMAND_TOPIC
+
+        commands = {COMMAND_TOPIC: desc.joint_names}
+    else:
+        commands = {f"/impedance/{limb}/command": desc.limbs[limb] for limb in LIMBS}
     if not answer_limbs:  # the node's answers: a limb's commands or the IK's solutions
-        for limb in LIMBS:
-            node.create_subscription(JointState, f"/impedance/{limb}/command", on_answer, 10, raw=True)
+        for topic in commands:
+            node.create_subscription(JointState, topic, on_answer, 10, raw=True)
         node.create_subscription(JointState, "/cartesian/solution", on_answer, 10, raw=True)
-    limb_pubs = {limb: node.create_publisher(JointState, f"/impedance/{limb}/command", 1) for limb in LIMBS} \
-        if answer_limbs else {}
-    limb_commands = {limb: JointStateEncoder(desc.limbs[limb]) for limb in limb_pubs}
+    limb_pubs = {topic: node.create_publisher(JointState, topic, 1) for topic in commands} if answer_limbs else {}
+    limb_commands = {topic: JointStateEncoder(commands[topic]) for topic in limb_pubs}
     from rclpy.experimental import EventsExecutor
 
     executor = EventsExecutor()
@@ -95,9 +103,9 @@ def drive(seconds: float, answer_limbs: bool) -> None:
             if taken is not None:  # the bridge's "answer": a state it published
                 answers["n"] += 1
                 stamp = decoder.decode(taken[0]).stamp_ns
-                for limb, pub in limb_pubs.items():
-                    limb_commands[limb].set_stamp(stamp)
-                    pub.publish(limb_commands[limb].data())
+                for topic, pub in limb_pubs.items():
+                    limb_commands[topic].set_stamp(stamp)
+                    pub.publish(limb_commands[topic].data())
         else:
             t_ns += NS // 1000
             for enc in (imu, *wrenches.values(), odom):
@@ -110,7 +118,7 @@ def drive(seconds: float, answer_limbs: bool) -> None:
             js_pub.publish(js.data())
         next_step += 0.001
         executor.spin_once(timeout_sec=max(0.0, next_step - time.monotonic()))
-    print(f"answers {answers['n']}", flush=True)
+    print(f"answers {answers['n']} {len(commands)}", flush=True)
     node.destroy_node()
     rclpy.try_shutdown()
 
@@ -144,12 +152,13 @@ def run_once(label: str, tree: Path, args, env: dict) -> dict:
     cpu0, w0 = cpu_seconds(proc.pid), time.perf_counter()
     time.sleep(args.seconds)
     cpu, wall = cpu_seconds(proc.pid) - cpu0, time.perf_counter() - w0
-    answers = int(driver.stdout.read().split()[-1])
+    answers, command_topics = (int(word) for word in driver.stdout.read().split()[-2:])
     driver.wait()
     proc.terminate()
     proc.wait()
     per_s = answers / (args.seconds + 2.0)
-    ticks_per_s = per_s / (5 if args.node == "limbs" else 1)  # the limbs' process answers a state five times
+    ticks_per_s = per_s / (command_topics if args.node == "limbs" else 1)  # (before the one command topic, the
+    # limbs' process answered a state with five messages)
     return {"label": label, "cpu_pct": 100 * cpu / wall, "answers_per_s": per_s,
             "us_per_answer": 1e6 * cpu / wall / per_s if per_s else float("nan"),
             "us_per_tick": 1e6 * cpu / wall / ticks_per_s if ticks_per_s else float("nan")}

@@ -23,6 +23,7 @@ from coman_bringup.bag import BagWriter, bag_info, read_messages
 from coman_bringup.report import frame_positions, ground_truth_series
 from coman_bringup.support import polygon_margin, support_geometry
 from coman_description import load_description
+from coman_ros.limb_command import COMMAND_TOPIC
 
 DESC = load_description()
 DEMO_TIMEOUT_S = 420.0  # wall; a run takes ~2 min on the 2 shared cores
@@ -167,8 +168,7 @@ def test_demo_bag_reads_back_with_every_topic_and_its_messages(demo):
                 "/cartesian/com/task_error": "std_msgs/msg/Float64MultiArray",
                 "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray",
                 "/parameter_events": "rcl_interfaces/msg/ParameterEvent", "/rosout": "rcl_interfaces/msg/Log"}
-    for limb in DESC.limbs:
-        expected[f"/impedance/{limb}/command"] = "sensor_msgs/msg/JointState"
+    expected[COMMAND_TOPIC] = "sensor_msgs/msg/JointState"
     for ft in ("l_ankle", "r_ankle", "l_arm", "r_arm"):
         expected[f"/ft/{ft}"] = "geometry_msgs/msg/WrenchStamped"
     for topic, kind in expected.items():
@@ -177,7 +177,8 @@ def test_demo_bag_reads_back_with_every_topic_and_its_messages(demo):
     sim = s["sim_time_s"]
     assert abs(info["end_s"] - sim) < 0.5
     steps = sim * 1000.0
-    for topic in ["/joint_states", "/ground_truth/odom", "/imu/data"] + [f"/impedance/{l}/command" for l in DESC.limbs]:
+    # (the five limbs in one process: one /impedance/command per step)
+    for topic in ["/joint_states", "/ground_truth/odom", "/imu/data", COMMAND_TOPIC]:
         assert 0.97 * steps <= topics[topic]["count"] <= steps + 200, (topic, topics[topic]["count"], steps)
     # /clock: every 10 steps, and at 100 Hz of wall time while the bridge holds t = 0 for the limbs to answer
     assert 0.97 * sim * 100 <= topics["/clock"]["count"] <= sim * 100 + 1000

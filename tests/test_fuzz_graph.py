@@ -12,8 +12,9 @@ import time
 import pytest
 
 from coman_bringup.fuzz import (FLOOD_PUSH_BODY, FLOOD_TOPICS, NODES, WIRE_TOPICS, Fuzzer, FuzzRun, Monitor,
-                                format_table, log_lines, start_graph)
+                                command_of, format_table, log_lines, start_graph)
 from coman_description import LIMBS
+from coman_ros.limb_command import COMMAND_TOPIC
 
 TOPIC_EXAMPLES = 300
 PARAMETER_EXAMPLES = 120
@@ -58,8 +59,10 @@ def test_malformed_data_on_every_input_crashes_nothing_and_no_bad_value_reaches_
     assert report["accepted_invalid"] == [] and report["parameters_changed"] == []
     assert set(report["sent"]) == set(run.fuzzer.strategies)  # every input topic got malformed messages
     assert sum(report["parameter_sets"].values()) == PARAMETER_EXAMPLES and len(report["parameter_sets"]) == len(NODES)
-    for topic in ("/cartesian/solution", *(f"/impedance/{limb}/command" for limb in LIMBS)):
+    for topic in ("/cartesian/solution", COMMAND_TOPIC):
         assert report["checked"].get(topic, 0) > 100, topic
+    for limb in LIMBS:  # every limb's commands were checked (they come on one topic)
+        assert len(run.monitor.stamps.get(command_of(limb), ())) > 100, limb
 
     # no stall through the flood: the robot's time advanced, the IK and every limb kept publishing. How much of
     # their rate they keep depends on how loaded the machine is (the IK is not part of the lockstep, a starved
@@ -72,7 +75,7 @@ def test_malformed_data_on_every_input_crashes_nothing_and_no_bad_value_reaches_
     # each rejection is logged, naming the input, and throttled (at most 5 lines per input per 2 s)
     # (which reasons of one input show depends on the throttle's windows: the reasons themselves are checked in
     # tests/test_fuzz_libraries.py and by the bridge test below)
-    expected = {"sim_bridge": [*(f"rejected /impedance/{limb}/command" for limb in LIMBS),
+    expected = {"sim_bridge": [f"rejected {COMMAND_TOPIC}",
                                "rejected /sim/external_wrench",
                                f"rejected /sim/external_wrench on '{FLOOD_PUSH_BODY}'"],  # the flood's push
                 "right_leg": ["/cartesian/solution rejected", "/imu/data rejected",
@@ -114,7 +117,7 @@ def test_the_bridge_rejects_future_and_stale_commands_and_takes_back_limbs_that_
     graph.add_sim_bridge(params={"mode": "lockstep", "lockstep_timeout_s": 0.05})
     player.spin_until(lambda: player.latest_stamp() >= 20 * STEP_NS)
     waist = desc.limb_index("waist")
-    for sec, reason in ((1000, "after the simulation's time"), (0, "older than the limb's last command")):
+    for sec, reason in ((1000, "after the simulation's time"), (0, "older than the last command of waist")):
         forged = JointState()  # from the future (another clock), then older than the limb's last command
         forged.header.stamp = Time(sec=sec, nanosec=0)
         forged.name = list(desc.limbs["waist"])

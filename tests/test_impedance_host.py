@@ -2,7 +2,8 @@
 one limb's failure stops only that limb.
 
 In-process (rclpy initialised in its own domain, no other process): the hosts are fed serialized messages
-directly, and each node's publisher is replaced by a list of the bytes it would have published.
+directly, and each host's publisher (of /impedance/command) is replaced by a list of the bytes it would have
+published.
 """
 from __future__ import annotations
 
@@ -43,11 +44,9 @@ class _Sent:
         self.data.append(bytes(data))
 
 
-def _capture(host: ImpedanceHost) -> dict[str, _Sent]:
-    sent = {}
-    for node in host.nodes:
-        sent[node.controller.limb] = node._publisher = _Sent()
-    return sent
+def _capture(host: ImpedanceHost) -> _Sent:
+    host._publisher = _Sent()
+    return host._publisher
 
 
 def _feed(host: ImpedanceHost, steps: int, q: np.ndarray) -> None:
@@ -67,9 +66,22 @@ def _feed(host: ImpedanceHost, steps: int, q: np.ndarray) -> None:
         host.on_joint_state_bytes(js.data())
 
 
-def _efforts(sent: _Sent) -> np.ndarray:
-    decoder = JointStateDecoder()
-    return np.array([decoder.decode(d).effort.copy() for d in sent.data])
+def _commands(sent: _Sent, limb: str) -> list[tuple[int, np.ndarray, np.ndarray, np.ndarray]]:
+    """(stamp, q_d, qdot_d, tau) of `limb` in each message that commands it."""
+    decoder, joints, out = JointStateDecoder(), list(DESC.limbs[limb]), []
+    for data in sent.data:
+        msg = decoder.decode(data)
+        names = list(msg.name)
+        if joints[0] in names:
+            k = names.index(joints[0])
+            assert names[k:k + len(joints)] == joints  # a limb's joints together, in its order
+            part = slice(k, k + len(joints))
+            out.append((msg.stamp_ns, msg.position[part].copy(), msg.velocity[part].copy(), msg.effort[part].copy()))
+    return out
+
+
+def _efforts(sent: _Sent, limb: str) -> np.ndarray:
+    return np.array([tau for *_, tau in _commands(sent, limb)])
 
 
 def test_five_limbs_in_one_process_command_what_five_processes_would(ros):
@@ -84,13 +96,15 @@ def test_five_limbs_in_one_process_command_what_five_processes_would(ros):
         assert all(node.controller.group is shared for node in group.nodes)
         assert all(node.controller.law.stiffness.base is shared.law.stiffness for node in group.nodes)
         grouped = _capture(group)
-        alone = {}
-        for host in singles:
-            alone.update(_capture(host))
+        alone = {limb: _capture(host) for limb, host in zip(LIMBS, singles)}
         for host in (group, *singles):
             _feed(host, 300, DESC.home)
+        # one message per joint state for the five limbs, naming the robot's joints in its order
+        assert len(grouped.data) == 300
+        first = JointStateDecoder().decode(grouped.data[0])
+        assert list(first.name) == list(DESC.joint_names) and first.stamp_ns == 1_000_000
         for limb in LIMBS:
-            a, b = _efforts(grouped[limb]), _efforts(alone[limb])
+            a, b = _efforts(grouped, limb), _efforts(alone[limb], limb)
             assert len(a) == len(b) == 300, limb
             # bit for bit: the group's gravity (with the legs' stance) and law give what each limb computes alone
             np.testing.assert_array_equal(a, b, err_msg=limb)
@@ -115,15 +129,42 @@ def test_a_limb_whose_code_raises_stops_alone_and_says_why(ros, capfd):
         def raises(*_args):
             raise RuntimeError("a bug in the right arm")
 
-        broken.command = raises
+        broken.finish = raises
         _feed(group, 5, DESC.home)
-        counts = {limb: len(s.data) for limb, s in sent.items()}
+        assert len(sent.data) == 10  # a command for each joint state
+        counts = {limb: len(_commands(sent, limb)) for limb in LIMBS}
         assert counts.pop("right_arm") == 5  # it stopped commanding: the bridge's watchdog damps it
         assert all(n == 10 for n in counts.values()), counts  # the others went on
+        # the commands without it name the other limbs' joints only, with the torques they had before
+        last = JointStateDecoder().decode(sent.data[-1])
+        assert not set(DESC.limbs["right_arm"]) & set(last.name)
+        assert len(last.name) == DESC.n_joints - len(DESC.limbs["right_arm"])
         out = capfd.readouterr()
         text = out.out + out.err
         assert "right_arm: exception in its tick" in text and "a bug in the right arm" in text
         assert text.count("exception in its tick") == 1  # logged once, then the limb is out of the loop
+    finally:
+        group.close()
+        for node in group.nodes:
+            node.destroy_node()
+
+
+def test_a_withheld_torque_leaves_its_limb_out_of_that_command_only(ros):
+    group = host_limbs(LIMBS)
+    try:
+        sent = _capture(group)
+        _feed(group, 3, DESC.home)
+        arm = next(n for n in group.nodes if n.controller.limb == "left_arm")
+        finish = arm.controller.finish
+        arm.controller.finish = lambda: np.full(len(arm.controller.joint_names), np.nan)  # once: then the real one
+        _feed(group, 1, DESC.home)
+        arm.controller.finish = finish
+        _feed(group, 2, DESC.home)
+        decoder = JointStateDecoder()
+        names = [list(decoder.decode(d).name) for d in sent.data]
+        without = [n for n in DESC.joint_names if n not in DESC.limbs["left_arm"]]
+        assert names == [list(DESC.joint_names)] * 3 + [without] + [list(DESC.joint_names)] * 2
+        assert all(np.isfinite(decoder.decode(d).effort).all() for d in sent.data)  # no NaN reaches a motor
     finally:
         group.close()
         for node in group.nodes:

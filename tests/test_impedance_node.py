@@ -21,6 +21,7 @@ from sensor_msgs.msg import JointState
 
 from coman_description import load_description
 from coman_impedance.gravity import ContactConsistentGravity
+from coman_ros.limb_command import COMMAND_TOPIC
 
 DESC = load_description()
 GAINS = yaml.safe_load((Path(__file__).resolve().parents[1] / "config" / "impedance.yaml").read_text())["/**"][
@@ -47,7 +48,7 @@ class Bridge:
         self.solutions = node.create_publisher(JointState, "/cartesian/solution", QOS)
         self.commands: list[JointState] = []
         self.warnings: list[str] = []
-        node.create_subscription(JointState, f"/impedance/{limb}/command", self.commands.append, QOS)
+        node.create_subscription(JointState, COMMAND_TOPIC, self.commands.append, QOS)
         node.create_subscription(Log, "/rosout", self._on_log, 100)
 
     def _on_log(self, msg: Log) -> None:

@@ -1,7 +1,9 @@
 """sim_bridge_node as a real process, driven over DDS by a test playing the five limbs.
 
-The player answers every /joint_states with one command per answering limb, stamped like the state, with a
-PD holding torque it records; so each published effort can be checked against the command it must come from.
+The player answers every /joint_states on /impedance/command, stamped like the state, with a PD holding torque
+it records: one message per answering limb from a publisher of its own (as a process per limb does), or one for
+the limbs in `together` (as the process of several limbs does); so each published effort can be checked against
+the command it must come from.
 Nothing sleeps for a fixed time: every wait is for a message or for the process to end.
 """
 from __future__ import annotations
@@ -18,6 +20,7 @@ from rclpy.qos import QoSProfile
 from sensor_msgs.msg import JointState
 
 from coman_description import LIMBS, load_description
+from coman_ros.limb_command import COMMAND_TOPIC
 
 DESC = load_description()
 DAMPING = DESC.effort_limit / DESC.velocity_limit  # the watchdog's D (coman_sim_bridge.watchdog)
@@ -40,13 +43,15 @@ class LimbPlayer:
         self.executor = SingleThreadedExecutor(context=node.context)
         self.executor.add_node(node)
         self.answering = set(LIMBS)
+        self.together: set[str] = set()  # limbs answered in one message (the others: one message each)
         self.states: list[tuple[int, np.ndarray, np.ndarray, np.ndarray]] = []  # stamp, q, qdot, effort
         self.sent: dict[int, np.ndarray] = {}  # state stamp -> torque sent for it (NaN: limb silent)
         self.warnings: list[str] = []
         self.infos: list[str] = []
         self.bad_commands: list[tuple[str, JointState]] = []  # each replaces its limb's answer to one state
-        self.publishers = {limb: node.create_publisher(JointState, f"/impedance/{limb}/command", QoSProfile(depth=1))
+        self.publishers = {limb: node.create_publisher(JointState, COMMAND_TOPIC, QoSProfile(depth=1))
                            for limb in LIMBS}
+        self.together_publisher = node.create_publisher(JointState, COMMAND_TOPIC, QoSProfile(depth=1))
         node.create_subscription(JointState, "/joint_states", self._on_state, QoSProfile(depth=100))
         node.create_subscription(Log, "/rosout", self._on_log, QoSProfile(depth=100))
 
@@ -62,21 +67,33 @@ class LimbPlayer:
         tau = KP * (DESC.home - q) - KD * qdot
         sent = np.full(DESC.n_joints, np.nan)
         bad = self.bad_commands.pop(0) if self.bad_commands else None
-        for limb in self.answering:
+        together = [limb for limb in LIMBS if limb in self.answering and limb in self.together]
+        for limb in self.answering - self.together:
             if bad is not None and bad[0] == limb:  # the bad command replaces this limb's answer
                 bad[1].header = msg.header
                 self.publishers[limb].publish(bad[1])
                 continue
-            idx = DESC.limb_index(limb)
-            cmd = JointState()
-            cmd.header = msg.header
-            cmd.name = list(DESC.limbs[limb])
-            cmd.position = DESC.home[idx].tolist()
-            cmd.velocity = [0.0] * idx.size
-            cmd.effort = tau[idx].tolist()
-            self.publishers[limb].publish(cmd)
-            sent[idx] = tau[idx]
+            self.publishers[limb].publish(self._command(msg, [limb], tau, sent))
+        if together:
+            if bad is not None and bad[0] == "together":
+                bad[1].header = msg.header
+                self.together_publisher.publish(bad[1])
+            else:
+                self.together_publisher.publish(self._command(msg, together, tau, sent))
         self.sent.setdefault(t, sent)
+
+    @staticmethod
+    def _command(state: JointState, limbs, tau: np.ndarray, sent: np.ndarray) -> JointState:
+        """The command of `limbs` answering `state` with `tau`, recorded in `sent`."""
+        idx = np.concatenate([DESC.limb_index(limb) for limb in limbs])
+        cmd = JointState()
+        cmd.header = state.header
+        cmd.name = [DESC.joint_names[i] for i in idx]
+        cmd.position = DESC.home[idx].tolist()
+        cmd.velocity = [0.0] * idx.size
+        cmd.effort = tau[idx].tolist()
+        sent[idx] = tau[idx]
+        return cmd
 
     def spin_until(self, predicate, timeout: float = TIMEOUT_S) -> None:
         deadline = time.monotonic() + timeout
@@ -244,7 +261,7 @@ def test_bad_commands_are_rejected_and_change_nothing(graph, player):
         ("waist", _bad_command("waist", effort=[float("nan")] * waist), "NaN"),
         ("waist", _bad_command("waist", effort=[1.0] * (waist - 1)), "values for"),
         ("waist", _bad_command("waist", name=["WaistLat", "WaistSag", "NoSuchJoint"]), "unknown joint"),
-        ("waist", _bad_command("waist", name=["WaistLat", "WaistSag", "RHipSag"]), "another limb"),
+        ("waist", _bad_command("waist", name=["WaistLat", "WaistSag", "RHipSag"]), "only part of limb waist"),
         ("right_arm", _bad_command("right_arm", position=[float("inf")] * len(DESC.limbs["right_arm"])), "NaN or inf"),
     ]
     for limb, msg, _ in bad:
@@ -258,6 +275,30 @@ def test_bad_commands_are_rejected_and_change_nothing(graph, player):
     for t, _, _, effort in player.running_states():  # every applied torque is one of the good answers
         assert driven_by_commands(player, t, effort)
     assert all("rejected" in w for w in player.warnings)
+
+
+def test_one_message_commands_several_limbs_all_or_nothing(graph, player):
+    """The process of several limbs answers with one message for all of them (coman_ros.limb_command): each
+    limb's part applies as its own command would, and a bad part rejects the whole message."""
+    player.together = {"waist", "right_arm", "left_leg"}
+    graph.add_sim_bridge(params={"mode": "lockstep", "lockstep_timeout_s": 5.0})
+    player.spin_until(lambda: player.latest_stamp() >= 60 * STEP_NS)
+    for t, _, _, effort in player.running_states():
+        np.testing.assert_allclose(effort, effort_expected(player, t), rtol=0, atol=1e-12)
+    assert not player.warnings
+    # NaN in the right arm's part: neither the arm nor the waist nor the leg takes anything from that message
+    names = [n for limb in ("waist", "right_arm", "left_leg") for n in DESC.limbs[limb]]
+    bad = JointState(name=names, position=[0.0] * len(names), velocity=[0.0] * len(names),
+                     effort=[5.0] * len(names))
+    bad.effort[len(DESC.limbs["waist"])] = float("nan")
+    player.bad_commands.append(("together", bad))
+    player.spin_until(lambda: not player.bad_commands)
+    player.spin_until(lambda: any("effort contains NaN" in w for w in player.warnings))
+    after = player.latest_stamp()
+    player.spin_until(lambda: player.latest_stamp() >= after + 5 * STEP_NS)
+    for t, _, _, effort in player.running_states():  # every applied torque is one of the good answers
+        assert driven_by_commands(player, t, effort)
+    assert any("of waist, left_leg, right_arm" in w for w in player.warnings)
 
 
 def test_realtime_paces_to_the_wall_clock_and_exits_after_its_duration(graph, player):

@@ -14,7 +14,7 @@ The graph (bridge in lockstep, five impedance processes, the IK, the teleop node
             impedance nodes' unstable gain pairs and inverted contact hysteresis; each must be refused and leave
             the value as it was
 
-Meanwhile a monitor checks every /cartesian/solution, /impedance/<limb>/command and /joint_states published by
+Meanwhile a monitor checks every /cartesian/solution, /impedance/command and /joint_states published by
 the nodes (finite, the right sizes, positions within the joint limits, velocities and torques within theirs) and
 the graph's processes. The summary table: messages sent per topic, rejections logged per node, crashes, non-finite
 commands, limit violations, rates. Messages the fuzzer publishes on the nodes' own output topics carry the
@@ -39,6 +39,7 @@ import numpy as np
 
 from coman_bringup.background import BackgroundNode
 from coman_description import LIMBS, load_description
+from coman_ros.limb_command import COMMAND_TOPIC, CommandLayouts
 
 FUZZ_MARK = "fuzz"
 NS = 1_000_000_000
@@ -57,6 +58,11 @@ FLOOD_PUSH_FORCE_N = 1e6
 
 def _desc():
     return load_description()
+
+
+def command_of(limb: str) -> str:
+    """The key of a limb's commands in Monitor.stamps (they come on one topic for all the limbs)."""
+    return f"{COMMAND_TOPIC} ({limb})"
 
 
 def _stamp_ns(msg) -> int:
@@ -114,27 +120,23 @@ class Monitor(BackgroundNode):
         self.malformed_seen = 0
         # bytes the nodes' decoder (coman_ros.cdr) rejects are the fuzzer's (publish_malformed_bytes), not the IK's
         self._on_solution_bytes = self._decoding(
-            lambda m: self._check("/cartesian/solution", m, "all", ("position", "velocity")))
+            lambda m: self._check("/cartesian/solution", m, ("position", "velocity")))
         self.node.create_subscription(JointState, "/joint_states", self._decoding(self._on_joint_states), qos,
                                       raw=True)
         # raw: the flood's own messages on this topic (10 kHz) are told from the IK's by their frame_id before
         # anything is deserialised, or the monitor could not keep up and would drop the IK's among them
         self.node.create_subscription(JointState, "/cartesian/solution", self._on_solution_raw, qos, raw=True)
-        for limb in LIMBS:
-            self.node.create_subscription(JointState, f"/impedance/{limb}/command",
-                                          self._decoding(lambda m, limb=limb: self._on_command(limb, m)), qos,
-                                          raw=True)
-        index = {limb: desc.limb_index(limb) for limb in LIMBS}
-        self._limits = {"all": (desc.lower, desc.upper, desc.velocity_limit, desc.effort_limit)}
-        for limb, idx in index.items():
-            self._limits[limb] = (desc.lower[idx], desc.upper[idx], desc.velocity_limit[idx], desc.effort_limit[idx])
-        self._names = {"all": list(desc.joint_names), **{limb: list(desc.limbs[limb]) for limb in LIMBS}}
+        self._command_layouts = CommandLayouts(desc)
+        self.node.create_subscription(JointState, COMMAND_TOPIC, self._decoding(self._on_command, len(LIMBS)), qos,
+                                      raw=True)
+        self._limits = (desc.lower, desc.upper, desc.velocity_limit, desc.effort_limit)
+        self._all_joints = np.arange(desc.n_joints)
         self.start_spinning()
 
-    def _decoding(self, callback):
+    def _decoding(self, callback, layouts: int = 1):
         from coman_ros.cdr import CdrError, JointStateDecoder
 
-        decoder = JointStateDecoder()
+        decoder = JointStateDecoder(layouts)
 
         def on_bytes(data):
             try:
@@ -151,15 +153,18 @@ class Monitor(BackgroundNode):
             if len(self.examples) < 20:
                 self.examples.append(Violation(topic, what, _stamp_ns(msg) / NS))
 
-    def _check(self, topic: str, msg, group: str, fields) -> None:
-        """Sizes, finiteness and limits of the `fields` of a JointState for the joints of `group`."""
+    def _check(self, topic: str, msg, fields, joints=None) -> None:
+        """Sizes, finiteness and limits of the `fields` of a JointState naming `joints` (indices in the robot's
+        order; default: all the robot's joints in its order)."""
         with self._lock:
             self.checked[topic] = self.checked.get(topic, 0) + 1
             self.stamps.setdefault(topic, []).append(_stamp_ns(msg))
-        if list(msg.name) != self._names[group]:
-            self._violation(topic, f"names {list(msg.name)[:3]}...", msg, "size_errors")
-            return
-        lower, upper, velocity_limit, effort_limit = self._limits[group]
+        if joints is None:
+            if list(msg.name) != list(self.desc.joint_names):
+                self._violation(topic, f"names {list(msg.name)[:3]}...", msg, "size_errors")
+                return
+            joints = self._all_joints
+        lower, upper, velocity_limit, effort_limit = (limit[joints] for limit in self._limits)
         n = len(lower)
         for name in fields:
             values = np.asarray(getattr(msg, name), dtype=float)
@@ -177,7 +182,7 @@ class Monitor(BackgroundNode):
                 bad = np.abs(values) > effort_limit + LIMIT_TOLERANCE
             if bad.any():
                 k = int(np.flatnonzero(bad)[0])
-                self._violation(topic, f"{name} of {self._names[group][k]} = {values[k]:.6g} beyond its limit", msg,
+                self._violation(topic, f"{name} of {msg.name[k]} = {values[k]:.6g} beyond its limit", msg,
                                 "limit_violations")
 
     def _on_joint_states(self, msg):
@@ -186,15 +191,25 @@ class Monitor(BackgroundNode):
         self.latest_joint_stamp = _stamp_ns(msg) / NS
         # the torque the bridge applied, each joint against its own limit: the bridge's clamp, which the fuzzer's
         # forged "huge torque" commands exercise (what the limbs command is checked on their own topics)
-        self._check("/joint_states", msg, "all", ("effort",))
+        self._check("/joint_states", msg, ("effort",))
 
     def _on_solution_raw(self, raw: bytes):
         if not _is_fuzz_mark(raw):
             self._on_solution_bytes(raw)
 
-    def _on_command(self, limb: str, msg):
-        if msg.header.frame_id != FUZZ_MARK:
-            self._check(f"/impedance/{limb}/command", msg, limb, ("position", "velocity", "effort"))
+    def _on_command(self, msg):
+        """A limbs' command (coman_ros.limb_command): whole limbs, each limb's stamps counted apart."""
+        if msg.header.frame_id == FUZZ_MARK:
+            return
+        layout = self._command_layouts.of(msg.name)
+        if isinstance(layout, str):
+            self._violation(COMMAND_TOPIC, f"names: {layout}", msg, "size_errors")
+            return
+        limbs, joints = layout
+        self._check(COMMAND_TOPIC, msg, ("position", "velocity", "effort"), joints)
+        with self._lock:
+            for limb in limbs:
+                self.stamps.setdefault(command_of(limb), []).append(_stamp_ns(msg))
 
     def per_robot_second(self, topic: str, start_s: float, end_s: float) -> float:
         """Distinct stamps of `topic` in [start_s, end_s) of robot time, per robot second."""
@@ -423,9 +438,10 @@ def message_strategies():
         "/cmd_vel": (Twist, cmd_vel()),
         "/teleop/select": (String, select()),
     }
-    for limb in LIMBS:
-        out[f"/impedance/{limb}/command"] = (JointState, joint_states(
-            limb, robot_defects + ["another limb's joint", "stamp", "huge torque"]))
+    # a command of one limb, or of all (coman_ros.limb_command); another limb's joint makes both limbs partial
+    out[COMMAND_TOPIC] = (JointState, st.one_of(
+        *(joint_states(limb, robot_defects + ["another limb's joint", "stamp", "huge torque"]) for limb in LIMBS),
+        joint_states("all", robot_defects + ["stamp", "huge torque"])))
     for task in TASK_TOPICS:
         out[f"/cartesian/{task}/reference"] = (PoseStamped, pose(task))
         out[f"/cartesian/{task}/velocity_reference"] = (TwistStamped, twist_stamped())
@@ -807,7 +823,7 @@ def _decodes(msg_type, data: bytes) -> bool:
 # a limb (whose process is graph.limb_process[limb]: its own, or the one of all the limbs).
 WIRE_TOPICS = {"/joint_states": ("waist", "wbc"), "/cartesian/solution": ("waist",),
                "/imu/data": ("left_leg",), "/ft/l_ankle": ("left_leg",),
-               **{f"/impedance/{limb}/command": ("sim_bridge",) for limb in LIMBS}}
+               COMMAND_TOPIC: ("sim_bridge",)}
 
 
 def log_lines(graph, name: str, text: str, logger: str | None = None) -> int:
@@ -831,7 +847,7 @@ class FuzzRun:
 
     def rates(self, start_s: float, end_s: float) -> dict:
         m = self.monitor
-        limbs = [m.per_robot_second(f"/impedance/{limb}/command", start_s, end_s) for limb in LIMBS]
+        limbs = [m.per_robot_second(command_of(limb), start_s, end_s) for limb in LIMBS]
         return {"ik_solutions_per_s": m.per_robot_second("/cartesian/solution", start_s, end_s),
                 "limb_commands_per_s_min": min(limbs), "robot_s": end_s - start_s}
 

@@ -21,6 +21,7 @@ from std_msgs.msg import Float64MultiArray
 from coman_bringup.background import BackgroundNode
 from coman_description import LIMBS, load_description
 from coman_ros.cdr import CdrError, JointStateDecoder, decode_odometry, decode_wrench_stamped
+from coman_ros.limb_command import COMMAND_TOPIC, CommandLayouts
 from coman_ros.qos import sensor_qos
 from coman_ros.sampled import InputSampler
 from coman_ros.stamp import header_seconds
@@ -35,7 +36,7 @@ class Recorder(BackgroundNode):
 
     Series (rows of `array(key)`, first column the robot time in s):
       joint_states  [t, q(29), qdot(29), tau(29)]        odom  [t, x y z, qx qy qz qw]
-      ft_<l|r>_ankle [t, F(3), M(3)]                     limb_<limb>  [t, q_d, tau] of /impedance/<limb>/command
+      ft_<l|r>_ankle [t, F(3), M(3)]                     limb_<limb>  [t, q_d, tau] of /impedance/command
     and with `ik_topics` (the IK's outputs):
       solution  [t, q_d(29)]                             com_position  [t, x y z]   (CoM of q_d)
       error_<task>  [t, e...] of /cartesian/<task>/task_error (no stamp in the message: t = the robot time
@@ -51,8 +52,8 @@ class Recorder(BackgroundNode):
 
     def __init__(self, domain_id: int, name: str = "coman_recorder", ik_topics: bool = True,
                  limb_commands: bool = True):
-        """`limb_commands` False: not the limbs' five 1 kHz command topics (a measurement that needs none of them
-        then loads the two cores it measures less: they are half of the recorder's takes)."""
+        """`limb_commands` False: not the limbs' 1 kHz commands (a measurement that needs none of them then loads
+        the two cores it measures less)."""
         super().__init__(domain_id, name)
         self.desc = load_description()
         self._lock = threading.Lock()
@@ -74,8 +75,11 @@ class Recorder(BackgroundNode):
         for ft in ("l_ankle", "r_ankle"):
             self.node.create_subscription(WrenchStamped, f"/ft/{ft}", self._decoding(
                 decode_wrench_stamped, lambda m, k=ft: self._on_ft(k, m)), sensors, raw=True)
-        for limb in LIMBS if limb_commands else ():
-            self._subscribe_raw(JointState, f"/impedance/{limb}/command", lambda m, k=limb: self._on_limb(k, m), deep)
+        if limb_commands:  # (one message per impedance process: coman_ros.limb_command)
+            self._command_layouts = CommandLayouts(self.desc)
+            self._limb_joints = {limb: self.desc.limb_index(limb) for limb in LIMBS}
+            self._command_values = np.zeros((2, self.desc.n_joints))  # q_d, tau in the robot's order
+            self._subscribe_raw(JointState, COMMAND_TOPIC, self._on_command, deep, layouts=len(LIMBS))
         self.latest: dict[str, object] = {}
         self.solution_arrivals: list[float] = []
         self.solution_sources: list[float] = []
@@ -96,9 +100,9 @@ class Recorder(BackgroundNode):
                                               lambda m, k=task: self._on_reference(k, m), qos)
         self.start_spinning()
 
-    def _subscribe_raw(self, msg_type, topic: str, callback, qos) -> None:
+    def _subscribe_raw(self, msg_type, topic: str, callback, qos, layouts: int = 1) -> None:
         """A JointState topic taken as bytes, `callback` called with its decoded view (coman_ros.cdr)."""
-        decoder = self._decoders[topic] = JointStateDecoder()
+        decoder = self._decoders[topic] = JointStateDecoder(layouts)
         self.node.create_subscription(msg_type, topic, self._decoding(decoder.decode, callback), qos, raw=True)
 
     def _decoding(self, decode, callback):
@@ -129,8 +133,19 @@ class Recorder(BackgroundNode):
     def _on_ft(self, key, msg):
         self._append(f"ft_{key}", np.concatenate(([header_seconds(msg)], msg.force, msg.torque)))
 
-    def _on_limb(self, limb, msg):
-        self._append(f"limb_{limb}", np.concatenate(([header_seconds(msg)], msg.position, msg.effort)))
+    def _on_command(self, msg):
+        """A command of whole limbs: a row per limb. One the bridge must refuse for its names or lengths (a
+        fuzzer's) is not recorded."""
+        layout = self._command_layouts.of(msg.name)
+        n = len(msg.name)
+        if isinstance(layout, str) or len(msg.position) != n or len(msg.effort) != n:
+            return
+        limbs, slots = layout
+        values, t = self._command_values, header_seconds(msg)
+        values[0, slots], values[1, slots] = msg.position, msg.effort
+        for limb in limbs:
+            joints = self._limb_joints[limb]
+            self._append(f"limb_{limb}", np.concatenate(([t], values[0, joints], values[1, joints])))
 
     def before_destroy(self) -> None:
         if self._solution_input is not None:

@@ -16,7 +16,7 @@ def wait_sim_time(rec, graph, t: float, timeout_s: float) -> bool:
 
 
 def limb_series(rec, limb: str):
-    """(stamps, positions, efforts) of /impedance/<limb>/command."""
+    """(stamps, positions, efforts) of the limb's part of /impedance/command."""
     desc = load_description()
     n = len(desc.limbs[limb])
     a = rec.array(f"limb_{limb}")

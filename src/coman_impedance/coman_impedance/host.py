@@ -2,7 +2,9 @@
 them once, and steps every limb it hosts on them.
 
 `impedance_node` hosts one limb (parameter `limb`); `impedance_limbs [LIMB ...]` hosts several (all five by
-default), each still its own ROS node `/impedance/<limb>` with its own parameters, services and command topic.
+default), each still its own ROS node `/impedance/<limb>` with its own parameters and services. The process
+answers each joint state with one /impedance/command naming the joints of all its live limbs
+(coman_ros.limb_command), published by its first node.
 
 Why several limbs in one process (the default of `coman up`, the launch file and the `coman` commands): per
 process and tick, the wake-up and the takes, decoding and checks of /joint_states, the solution, the IMU and two
@@ -22,6 +24,7 @@ import argparse
 import sys
 import traceback
 
+import numpy as np
 import rclpy
 from geometry_msgs.msg import WrenchStamped
 from rclpy.utilities import remove_ros_args
@@ -32,8 +35,9 @@ from coman_impedance.controller import LimbGroup
 from coman_impedance.gravity import FEET
 from coman_impedance.impedance_node import QOS, SENSOR_QOS, ImpedanceNode
 from coman_impedance.stance import FOOT_FT_SENSORS
-from coman_ros.cdr import CdrError, JointStateDecoder, decode_imu, decode_wrench_stamped
+from coman_ros.cdr import CdrError, JointStateDecoder, JointStateEncoder, decode_imu, decode_wrench_stamped
 from coman_ros.joint_state import JointStateReader
+from coman_ros.limb_command import COMMAND_TOPIC
 from coman_ros.loop import run_on_input
 from coman_ros.run import run_node
 from coman_ros.sampled import InputSampler
@@ -80,8 +84,12 @@ class ImpedanceHost:
         # only the legs' gravity torques depend on which feet carry the robot
         self._foot_inputs = [self._sampler.subscribe(WrenchStamped, f"/ft/{FOOT_FT_SENSORS[name]}", SENSOR_QOS,
                                                      raw=True) for name in FEET] if self._legs else []
-        if self._isolated:
-            self._logger.info(f"one process for {', '.join(node.controller.limb for node in self.nodes)}")
+        self._publisher = first.create_publisher(JointState, COMMAND_TOPIC, QOS)
+        self._commands: dict[tuple, _Command] = {}  # per set of limbs commanded (a limb failed or withheld)
+        self._command = self._command_of(self._live)
+        self._withheld: list[ImpedanceNode] = []  # this tick's limbs without a torque (reused)
+        self._logger.info(f"{'one process for ' if self._isolated else ''}"
+                          f"{', '.join(node.controller.limb for node in self.nodes)}: publishing {COMMAND_TOPIC}")
 
     def close(self) -> None:
         self._sampler.destroy()
@@ -113,7 +121,46 @@ class ImpedanceHost:
             for node in live:
                 self._fail(node)
             return
-        self._each(live, lambda node: node.command(stamp))
+        self._publish_command(live, stamp)
+
+    def _publish_command(self, live, stamp) -> None:
+        """The command of the `live` limbs answering the joint state stamped `stamp`, stamped like it: one message
+        for all of them; a limb whose torque is withheld (or whose code raised) is left out of this one."""
+        command, withheld = self._command, self._withheld
+        for node, views in zip(live, command.views):
+            try:
+                tau = node.finish()
+            except Exception:  # noqa: BLE001 - contained on purpose, see the module's docstring
+                self._fail(node)
+                tau = None
+            if tau is None:
+                withheld.append(node)
+            else:
+                views.fill(node.controller.setpoint, tau)
+        if withheld:
+            command = self._without(live, command, withheld)
+            withheld.clear()
+            if command is None:
+                return
+        encoder = command.encoder
+        encoder.set_stamp_parts(stamp.sec, stamp.nanosec)
+        self._publisher.publish(encoder.data())
+
+    def _without(self, live, command, withheld):
+        """The command of `live` but `withheld`, its values copied from `command` (None: no limb left)."""
+        nodes = tuple(node for node in live if node not in withheld)
+        if not nodes:
+            return None
+        partial = self._command_of(nodes)
+        for node, views in zip(nodes, partial.views):
+            views.copy_from(command.views[live.index(node)])
+        return partial
+
+    def _command_of(self, nodes: tuple) -> "_Command":
+        command = self._commands.get(nodes)
+        if command is None:
+            command = self._commands[nodes] = _Command(nodes)
+        return command
 
     def _fail(self, node: ImpedanceNode) -> None:
         """`node`'s code raised: log it, stop stepping and commanding it (the bridge's watchdog damps its limb)."""
@@ -122,6 +169,7 @@ class ImpedanceHost:
         self._live = tuple(n for n in self._live if n is not node)
         self._legs = tuple(n for n in self._legs if n is not node)
         self._controllers = tuple(n.controller for n in self._live)
+        self._command = self._command_of(self._live)
         node.get_logger().error(f"{node.controller.limb}: exception in its tick, the limb stops commanding (the "
                                 f"bridge's watchdog damps it; the process's other limbs go on):\n"
                                 f"{traceback.format_exc()}")
@@ -173,6 +221,40 @@ class ImpedanceHost:
             return None
         self._each(self._legs, lambda node: node.take_foot_wrench(foot, msg))
         return msg.stamp_ns
+
+
+class _LimbViews:
+    """One limb's part of a command: views of its position (q_d), velocity (qdot_d) and effort (the torque)."""
+
+    __slots__ = ("position", "velocity", "effort")
+
+    def __init__(self, encoder: JointStateEncoder, start: int, stop: int):
+        self.position = encoder.position[start:stop]
+        self.velocity = encoder.velocity[start:stop]
+        self.effort = encoder.effort[start:stop]
+
+    def fill(self, setpoint, tau) -> None:
+        np.copyto(self.position, setpoint.q_desired)
+        np.copyto(self.velocity, setpoint.qdot_desired)
+        np.copyto(self.effort, tau)
+
+    def copy_from(self, other: "_LimbViews") -> None:
+        np.copyto(self.position, other.position)
+        np.copyto(self.velocity, other.velocity)
+        np.copyto(self.effort, other.effort)
+
+
+class _Command:
+    """The command of some limbs (`nodes`): one JointState naming their joints, in their order, laid out once."""
+
+    def __init__(self, nodes):
+        self.encoder = JointStateEncoder([j for node in nodes for j in node.controller.joint_names])
+        self.views = []
+        start = 0
+        for node in nodes:
+            stop = start + len(node.controller.joint_names)
+            self.views.append(_LimbViews(self.encoder, start, stop))
+            start = stop
 
 
 def _take_up_to(sampled, handle, stamp_ns: int | None) -> None:

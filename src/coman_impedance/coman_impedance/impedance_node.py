@@ -1,23 +1,21 @@
 """impedance_node: the joint impedance of one limb (parameter `limb`), answering every /joint_states.
 
 Thin adapter around `coman_impedance.controller.LimbImpedance`: parameters in, decoded messages to numpy, the
-command out. Topics and QoS are those of docs/interfaces.md; the command answering a joint state carries its
-stamp (the bridge's lockstep and paced protocols match on it). The process's loop and inputs are
+torque out. Topics and QoS are those of docs/interfaces.md. The process's loop, inputs and command are
 coman_impedance.host's (one limb per process here, several with `impedance_limbs`): the control-rate topics are
 read and written as serialized bytes (coman_ros.cdr, coman_ros.loop), /joint_states drives the loop, the others
-are sampled at its tick.
+are sampled at its tick, and one /impedance/command (coman_ros.limb_command) answers each joint state for all
+the process's limbs, stamped like it (the bridge's lockstep and paced protocols match on it).
 """
 from __future__ import annotations
 
 import time
 
-import numpy as np
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
 from rclpy.exceptions import ParameterUninitializedException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-from sensor_msgs.msg import JointState
 
 from coman_description.robot import LIMBS, load_description
 from coman_impedance.controller import LimbImpedance
@@ -26,7 +24,6 @@ from coman_impedance.gravity import FEET
 from coman_impedance.profiles import NOMINAL, load_profiles
 from coman_impedance.setpoint import SetpointHold
 from coman_impedance.stance import FOOT_FT_SENSORS
-from coman_ros.cdr import JointStateEncoder
 from coman_ros.finite import all_finite
 from coman_ros.params import check_choice, declare
 from coman_ros.qos import sensor_qos
@@ -104,14 +101,12 @@ class ImpedanceNode(Node):
             if not result.successful:
                 raise SystemExit(f"gain_profile {profile}: {result.reason}")
 
-        self._command = JointStateEncoder(joints)
         self._setpoint_state = self.controller.setpoint.state
         self._robot_clock = RobotClock()
         self.create_timer(0.25, self._check_silence)
-        self._publisher = self.create_publisher(JointState, f"/impedance/{limb}/command", QOS)
         self.get_logger().info(
             f"{limb}: joint impedance on {', '.join(joints)}; gravity compensation "
-            f"{'on' if gravity_compensation else 'off'}; publishing /impedance/{limb}/command")
+            f"{'on' if gravity_compensation else 'off'}")
 
     def _declare_gain(self, kind: str, joint: str) -> float:
         """A gain has no safe default for every joint: from the parameters (--params-file, -p), else from the
@@ -223,21 +218,17 @@ class ImpedanceNode(Node):
         self._observe_clock(now)
         self.controller.begin(values["position"], now, values["effort"])
 
-    def command(self, stamp) -> None:
-        """After the group's law: the command answering the joint state stamped `stamp`, stamped like it."""
+    def finish(self):
+        """After the group's law: this limb's torque for the joint state being answered, or None if it must be
+        withheld (the host then leaves the limb out of the command)."""
         controller = self.controller
         tau = controller.finish()
-        if not all_finite(tau):  # cannot happen with validated inputs; a NaN must never reach a motor
-            self._warn.warn("nan", f"non-finite torque {tau.tolist()}; command withheld")
-            return
-        command = self._command
-        command.set_stamp_parts(stamp.sec, stamp.nanosec)
-        np.copyto(command.position, controller.setpoint.q_desired)
-        np.copyto(command.velocity, controller.setpoint.qdot_desired)
-        np.copyto(command.effort, tau)
-        self._publisher.publish(command.data())
         if controller.setpoint.state != self._setpoint_state:
             self._log_setpoint_change(controller.setpoint.state)
+        if not all_finite(tau):  # cannot happen with validated inputs; a NaN must never reach a motor
+            self._warn.warn("nan", f"non-finite torque {tau.tolist()}; command withheld")
+            return None
+        return tau
 
     def _observe_clock(self, now: float) -> None:
         """The robot's clock going back after a silence is a new robot session: start again as at start-up."""

@@ -347,12 +347,12 @@ def _read_float64s(buf: bytes, offset: int, count: int, what: str) -> np.ndarray
 
 
 class _JointStateLayout:
-    """Where the fields of the last JointState parsed in full were. A message whose bytes from header.frame_id's
+    """Where the fields of a JointState parsed in full were. A message whose bytes from header.frame_id's
     length to the end of the names are the same (`skeleton`) and whose three counts are the same has this
     layout: only the stamp and the float64 values can differ."""
 
-    __slots__ = ("skeleton", "frame_id", "names", "stamp_and_counts", "counts", "end", "grid", "grid_count",
-                 "slices")
+    __slots__ = ("skeleton", "frame_id", "names", "name_block", "stamp_and_counts", "counts", "end", "grid",
+                 "grid_count", "slices")
 
 
 class JointStateDecoder:
@@ -361,40 +361,43 @@ class JointStateDecoder:
     While the bytes of the name sequence equal the last ones, `view.name` is the same list object each time
     (so a caller's `names is cached` / `names == cached` is O(1)). A message laid out like the last one (same
     frame_id, names and lengths: the steady state of a topic) is read with one struct.unpack_from and one
-    np.frombuffer.
+    np.frombuffer. `layouts`: how many layouts (and name lists) to remember, for a topic with several
+    publishers of different names (/impedance/command with a process per limb); the newest is tried first.
     """
 
-    def __init__(self):
-        self._name_block = b""  # the last name sequence's bytes, from its count to the end of its last string
-        self._names: list[str] = []
-        self._layout: _JointStateLayout | None = None
+    def __init__(self, layouts: int = 1):
+        self._capacity = max(1, int(layouts))
+        self._layouts: list[_JointStateLayout] = []  # newest first
 
     def decode(self, buf) -> JointStateView:
         """JointState bytes (any buffer) -> JointStateView; raises CdrError."""
         buf = _as_bytes(buf)
-        layout = self._layout
-        if (layout is not None and len(buf) >= layout.end and buf.startswith(b"\x00\x01")
-                and buf.startswith(layout.skeleton, _STAMP_END)):
-            sec, nanosec, n_position, n_velocity, n_effort = layout.stamp_and_counts.unpack_from(buf, _ORIGIN)
-            if (n_position, n_velocity, n_effort) == layout.counts:
-                view = JointStateView()
-                view._sec, view._nanosec, view._frame_id, view.name = sec, nanosec, layout.frame_id, layout.names
-                values = np.frombuffer(buf, _F8, layout.grid_count, layout.grid)  # read-only, no copy
-                position, velocity, effort = layout.slices
-                view.position, view.velocity, view.effort = values[position], values[velocity], values[effort]
-                return view
+        if buf.startswith(b"\x00\x01"):
+            size = len(buf)
+            for layout in self._layouts:
+                if size >= layout.end and buf.startswith(layout.skeleton, _STAMP_END):
+                    sec, nanosec, n_position, n_velocity, n_effort = layout.stamp_and_counts.unpack_from(buf, _ORIGIN)
+                    if (n_position, n_velocity, n_effort) != layout.counts:
+                        break
+                    view = JointStateView()
+                    view._sec, view._nanosec, view._frame_id, view.name = sec, nanosec, layout.frame_id, layout.names
+                    values = np.frombuffer(buf, _F8, layout.grid_count, layout.grid)  # read-only, no copy
+                    position, velocity, effort = layout.slices
+                    view.position, view.velocity, view.effort = values[position], values[velocity], values[effort]
+                    return view
         return self._decode_in_full(buf)
 
     def _decode_in_full(self, buf: bytes) -> JointStateView:
         """decode() of any bytes; remembers the names and the layout for the next messages."""
         view = JointStateView()
         offset = (_read_header(buf, view) + 3) & ~3
-        if self._name_block and buf.startswith(self._name_block, offset):
-            view.name = self._names
-            offset += len(self._name_block)
+        known = next((layout for layout in self._layouts if buf.startswith(layout.name_block, offset)), None)
+        if known is not None:
+            view.name, name_block = known.names, known.name_block
+            offset += len(name_block)
         else:
             view.name, end = self._read_names(buf, offset)
-            self._name_block, self._names = buf[offset:end], view.name
+            name_block = buf[offset:end]
             offset = end
         skeleton = buf[_STAMP_END:offset]
         # position, velocity, effort: a uint32 count each, then (if not 0) the values aligned to 8
@@ -424,14 +427,16 @@ class JointStateDecoder:
         view.position, view.velocity, view.effort = values[slices[0]], values[slices[1]], values[slices[2]]
 
         layout = _JointStateLayout()
-        layout.skeleton, layout.frame_id, layout.names = skeleton, view._frame_id, view.name
+        layout.skeleton, layout.frame_id, layout.names, layout.name_block = (skeleton, view._frame_id, view.name,
+                                                                             name_block)
         # header.stamp, then the three counts with the bytes between them skipped
         gaps = (count_offsets[0] - _STAMP_END, count_offsets[1] - count_offsets[0] - 4,
                 count_offsets[2] - count_offsets[1] - 4)
         layout.stamp_and_counts = struct.Struct("<iI{}xI{}xI{}xI".format(*gaps))
         layout.counts, layout.end = tuple(counts), offset
         layout.grid, layout.grid_count, layout.slices = grid, (grid_end - grid) >> 3, tuple(slices)
-        self._layout = layout
+        layouts = self._layouts
+        layouts[:] = [layout] + [known for known in layouts if known.names is not view.name][:self._capacity - 1]
         return view
 
     @staticmethod

@@ -1,8 +1,8 @@
 """sim_bridge: the MuJoCo COMAN on the ROS graph, standing in for the robot's hardware (docs/interfaces.md).
 
 A thin adapter around `Simulation` and `LimbWatchdog`. One thread does everything: the loop steps the physics
-and, whenever it has to wait (for the wall clock, for the limbs' commands), it waits on the limbs' command
-topics (coman_ros.loop.WaitLoop, raw bytes), so the commands are handled exactly there and need no locking;
+and, whenever it has to wait (for the wall clock, for the limbs' commands), it waits on the limbs' commands
+(/impedance/command, coman_ros.limb_command; coman_ros.loop.WaitLoop, raw bytes), so the commands are handled exactly there and need no locking;
 parameter requests and pushes are served by the node's executor between waits.
 No ROS timer drives the simulation: rcl timers skip missed periods, so sim time comes from a step counter
 and the wall clock.
@@ -34,7 +34,7 @@ from coman_description import FT_SENSORS, IMU_FRAME, LIMBS, load_description
 from coman_ros.cdr import (CdrError, ClockEncoder, ImuEncoder, JointStateDecoder, JointStateEncoder,
                            OdometryEncoder, WrenchStampedEncoder)
 from coman_ros.finite import all_finite
-from coman_ros.joint_state import JointStateReader
+from coman_ros.limb_command import COMMAND_DEPTH, COMMAND_TOPIC, CommandLayouts
 from coman_ros.qos import sensor_qos
 from coman_ros.loop import WaitLoop
 from coman_ros.params import check_choice, declare
@@ -75,6 +75,7 @@ class _Outputs:
         # the ground truth stays reliable: it is for evaluation (bags, recorders), which want every sample
         self.odom_pub = node.create_publisher(Odometry, "/ground_truth/odom", 1)
         self.clock_pub = node.create_publisher(Clock, "/clock", 1)
+        self.published_ns = -1  # the stamp of the latest /joint_states (the state the limbs answer next)
 
     def publish(self, sim: Simulation, with_clock: bool) -> None:
         """The step's sensors first and /joint_states last: a limb woken by a joint state finds the IMU and F/T
@@ -112,6 +113,7 @@ class _Outputs:
 
         js = self.joint_states
         js.set_stamp(t_ns)
+        self.published_ns = t_ns
         np.copyto(js.position, sim.q)
         np.copyto(js.velocity, sim.qdot)
         np.copyto(js.effort, sim.tau)
@@ -170,8 +172,7 @@ class SimBridge(Node):
         self._commanded = np.zeros(n)  # latest valid command per joint
         self._torque = np.zeros(n)  # what the watchdog lets through, before clamping
         self._limb_index = {limb: desc.limb_index(limb) for limb in LIMBS}
-        self._readers = {limb: JointStateReader(desc.limbs[limb], fields=("effort",)) for limb in LIMBS}
-        self._accepted_names = dict.fromkeys(LIMBS)  # last name list that passed the limb check, per limb
+        self._command_layouts = CommandLayouts(desc)
         self._latest_stamp_ns = dict.fromkeys(LIMBS, -1)
         self._last_command_wall = dict.fromkeys(LIMBS, -math.inf)  # paced: wall time of each limb's latest command
         self._paced_dead: set[str] = set()  # paced: limbs declared dead (robot time no longer waits for them)
@@ -186,11 +187,11 @@ class SimBridge(Node):
             String, "/robot_description", QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                                                      durability=DurabilityPolicy.TRANSIENT_LOCAL))
         self._description_pub.publish(String(data=desc.urdf.read_text()))
-        # The commands drive the loop: raw takes on a wait set of their own (coman_ros.loop), decoded here.
+        # The commands drive the loop: raw takes on a wait set of their own (coman_ros.loop), decoded here. One
+        # topic for every limb (coman_ros.limb_command): one message per impedance process and step.
         self._sampler = InputSampler(self)
-        self._command_inputs = [self._sampler.subscribe(JointState, f"/impedance/{limb}/command", 1, raw=True)
-                                for limb in LIMBS]
-        self._decoders = [JointStateDecoder() for _ in LIMBS]
+        self._command_input = self._sampler.subscribe(JointState, COMMAND_TOPIC, COMMAND_DEPTH, raw=True)
+        self._command_decoder = JointStateDecoder(layouts=len(LIMBS))  # (a process per limb: five name lists)
         self._loop = None
         self._pushed: set[str] = set()  # bodies under an external wrench
         # Pushes are sampled with /clock (every clock_every_steps steps), in order: a streamed or flooded push costs
@@ -234,73 +235,80 @@ class SimBridge(Node):
 
     # ---- commands ------------------------------------------------------------------------------------------
     def _take_commands(self, timeout_s: float) -> None:
-        """Wait up to `timeout_s` (wall) for a command and handle every one that is there."""
-        ready = self._loop.wait(timeout_s)
-        for k, is_ready in enumerate(ready):
-            if is_ready:
-                data = self._command_inputs[k].take()
-                if data is not None:
-                    self._on_command_bytes(k, data)
+        """Wait up to `timeout_s` (wall) for a command and handle the ones that are there."""
+        if self._loop.wait(timeout_s)[0]:
+            self._take_queued_commands()
 
     def _take_queued_commands(self) -> None:
-        """The commands that arrived since the last step, without waiting (one take per limb).
+        """The commands that arrived since the last take, oldest first, without waiting: until every limb has
+        answered the latest state (nothing newer can be queued: no empty take in the usual step) or the queue is
+        empty; at most its depth.
 
         Why realtime and paced sleep until a step is due and take the commands then, instead of waking for each:
-        a wake-up costs ~40-110 us of CPU here (the kernel's and rmw_wait's), and five limbs answer every step."""
-        for k, sampled in enumerate(self._command_inputs):
-            data = sampled.take()
-            if data is not None:
-                self._on_command_bytes(k, data)
+        a wake-up costs ~40-110 us of CPU here (the kernel's and rmw_wait's)."""
+        command_input, published_ns, latest = self._command_input, self.outputs.published_ns, self._latest_stamp_ns
+        for _ in range(COMMAND_DEPTH):
+            if min(latest.values()) >= published_ns:
+                return
+            data = command_input.take()
+            if data is None:
+                return
+            self._on_command_bytes(data)
 
-    def _on_command_bytes(self, k: int, data: bytes) -> None:
-        limb = LIMBS[k]
+    def _on_command_bytes(self, data: bytes) -> None:
         try:
-            msg = self._decoders[k].decode(data)
+            msg = self._command_decoder.decode(data)
         except CdrError as err:
-            self._warn.warn(f"command_{limb}.malformed",
-                            f"rejected /impedance/{limb}/command: malformed ({err}); the limb keeps its previous "
-                            "torque")
+            self._warn.warn("command.malformed", f"rejected {COMMAND_TOPIC}: malformed ({err}); its limbs keep "
+                            "their previous torques")
             return
-        self._on_command(limb, msg)
+        self._on_command(msg)
 
-    def _on_command(self, limb: str, msg) -> None:
+    def _on_command(self, msg) -> None:
+        """A command of one or more whole limbs (coman_ros.limb_command): all of it applies, or none."""
+        layout = self._command_layouts.of(msg.name)
+        if isinstance(layout, str):
+            self._warn.warn("command.names", f"rejected {COMMAND_TOPIC}: {layout}; no limb's torque changes")
+            return
+        limbs, slots = layout
         stamp_ns = msg.stamp_ns
-        reason = (self._check_stamp(limb, stamp_ns) or self._check_names(limb, msg.name)
-                  or self._readers[limb].read(msg) or self._check_unused(msg))
+        reason = self._check_stamp(limbs, stamp_ns) or self._check_values(msg)
         if reason:
-            self._warn.warn(f"command_{limb}", f"rejected /impedance/{limb}/command: {reason}; the limb keeps its "
-                            "previous torque")
+            self._warn.warn("command", f"rejected {COMMAND_TOPIC} of {', '.join(limbs)}: {reason}; they keep their "
+                            "previous torques")
             return
-        self._commanded[self._limb_index[limb]] = self._readers[limb].values["effort"]
-        self._latest_stamp_ns[limb] = stamp_ns
-        self._last_command_wall[limb] = time.perf_counter()
-        if limb in self._paced_dead:
-            self._paced_dead.discard(limb)
-            self.get_logger().info(f"limb {limb} answers again: robot time waits for it again")
-        self.watchdog.command(limb, stamp_ns / NS)
+        self._commanded[slots] = msg.effort
+        wall = time.perf_counter()
+        for limb in limbs:
+            self._latest_stamp_ns[limb] = stamp_ns
+            self._last_command_wall[limb] = wall
+            if limb in self._paced_dead:
+                self._paced_dead.discard(limb)
+                self.get_logger().info(f"limb {limb} answers again: robot time waits for it again")
+            self.watchdog.command(limb, stamp_ns / NS)
 
-    def _check_stamp(self, limb: str, stamp_ns: int) -> str | None:
-        """A command answers a state this bridge published, and no older one than the limb's last answer: one
-        stamped later (another clock, a forged message) must neither apply nor keep a dead limb alive, and an
+    def _check_stamp(self, limbs, stamp_ns: int) -> str | None:
+        """A command answers a state this bridge published, and no older one than each of its limbs' last answer:
+        one stamped later (another clock, a forged message) must neither apply nor keep a dead limb alive, and an
         older one (a late duplicate, a replay) must not undo a newer torque."""
         if stamp_ns > self.sim.time_ns:
             return f"stamped {stamp_ns / NS:.3f} s, after the simulation's time {self.sim.time:.3f} s"
-        if stamp_ns < self._latest_stamp_ns[limb]:
-            return (f"stamped {stamp_ns / NS:.3f} s, older than the limb's last command "
-                    f"({self._latest_stamp_ns[limb] / NS:.3f} s)")
+        for limb in limbs:
+            if stamp_ns < self._latest_stamp_ns[limb]:
+                return (f"stamped {stamp_ns / NS:.3f} s, older than the last command of {limb} "
+                        f"({self._latest_stamp_ns[limb] / NS:.3f} s)")
         return None
 
-    def _check_names(self, limb: str, names) -> str | None:
-        """A clear reason when a command names another limb's joints (the reader only says 'unknown')."""
-        if names == self._accepted_names[limb]:
-            return None
-        own = set(self.description.limbs[limb])
-        foreign = [n for n in names if n not in own and n in self.description.joint_names]
-        if foreign:
-            return f"names joint(s) of another limb: {', '.join(foreign[:3])} ({self.description.limb_of(foreign[0])})"
-        if set(names) == own and len(names) == len(own):
-            self._accepted_names[limb] = list(names)
-        return None
+    @staticmethod
+    def _check_values(msg) -> str | None:
+        """The torques (effort) are applied; position and velocity are not, but a command carrying NaN there is
+        broken all the same."""
+        n = len(msg.name)
+        if len(msg.effort) != n:
+            return f"effort has {len(msg.effort)} values for {n} names"
+        if not all_finite(msg.effort):
+            return "effort contains NaN or inf"
+        return SimBridge._check_unused(msg)
 
     @staticmethod
     def _check_unused(msg) -> str | None:
@@ -353,7 +361,7 @@ class SimBridge(Node):
     def run(self, executor, stop) -> None:
         """Hold at t = 0 until every limb has answered once, then step until a stop request or `duration_s`."""
         self._executor, self._stop = executor, stop
-        self._loop = WaitLoop(self, executor, self._command_inputs)
+        self._loop = WaitLoop(self, executor, [self._command_input])
         if not self._hold():
             return
         self.watchdog.update(self.sim.time)  # all live now: that start is logged once, here

@@ -3,7 +3,7 @@
 Interface (names as in CartesI/O):
   sub  /joint_states                              the robot's clock (the IK ticks on its stamps) and seed fallback
   sub  /imu/data                                  base orientation for the seed
-  sub  /impedance/<limb>/command                  the setpoints the limbs hold: the seed, so a restart does not jump
+  sub  /impedance/command                        the setpoints the limbs hold: the seed, so a restart does not jump
   sub  /cartesian/<task>/reference                geometry_msgs/PoseStamped (frame_id world or any model frame)
   sub  /cartesian/<task>/velocity_reference       geometry_msgs/TwistStamped, valid for velocity_timeout_s
   pub  /cartesian/solution                        sensor_msgs/JointState, 29 joints: q_d and qdot
@@ -43,9 +43,10 @@ from rclpy.qos import QoSProfile
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64MultiArray
 
-from coman_description import LIMBS, build_pinocchio_model, load_description
+from coman_description import build_pinocchio_model, load_description
 from coman_ros.cdr import CdrError, JointStateDecoder, JointStateEncoder
 from coman_ros.joint_state import JointStateReader
+from coman_ros.limb_command import COMMAND_DEPTH, COMMAND_TOPIC
 from coman_ros.loop import WaitLoop
 from coman_ros.params import check_choice, declare
 from coman_ros.qos import sensor_qos
@@ -259,7 +260,7 @@ class WbcNode(LifecycleNode):
         self._imu_input = self._sampler.subscribe(Imu, "/imu/data", sensor_qos())
         self._seed_inputs = []  # the limbs' commands, subscribed while the IK seeds (activation)
         # What a standby follows for a takeover (see the module's docstring): the active IK's newest solution
-        # (which the limbs hold: the seed, without the limbs' five 1 kHz command topics on a waiting process),
+        # (which the limbs hold: the seed, without the limbs' 1 kHz commands on a waiting process),
         # subscribed while inactive only; the latest reference of each task.
         self._solution_follow = None
         self._solution_decoder = JointStateDecoder()
@@ -434,8 +435,7 @@ class WbcNode(LifecycleNode):
     def _subscribe_seeds(self) -> None:
         """The limbs' commands, until seeded: what they hold is where q_d starts."""
         self.seed_reader = JointStateReader(self.desc.joint_names, require_all=False, fields=("position",))
-        self._seed_inputs = [self._sampler.subscribe(JointState, f"/impedance/{limb}/command", QoSProfile(depth=1))
-                             for limb in LIMBS]
+        self._seed_inputs = [self._sampler.subscribe(JointState, COMMAND_TOPIC, QoSProfile(depth=COMMAND_DEPTH))]
 
     def _take_seed_inputs(self) -> None:
         for imu in self._imu_input.queued():  # (depth 1: the newest, as for the seeds)
