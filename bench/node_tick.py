@@ -18,7 +18,6 @@ machine's contention.
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import os
 import subprocess
 import sys
@@ -71,11 +70,12 @@ def drive(seconds: float, answer_limbs: bool) -> None:
         answers["n"] += 1
 
     # The limbs' commands: one topic for all (coman_ros.limb_command, one message per process), or one per limb in
-    # trees before it (this driver runs on the tree under test's packages).
-    if importlib.util.find_spec("coman_ros.limb_command") is not None:
-        from coman_ros.limb_command import COMMAND_TOPIC
+    # trees before it (this driver runs on the tree under test's packages; asked of the tree's files, because the
+    # checkout's editable install would find the module for any tree)
+    import coman_ros
 
-        commands = {COMMAND_TOPIC: desc.joint_names}
+    if (Path(coman_ros.__file__).parent / "limb_command.py").exists():
+        commands = {"/impedance/command": desc.joint_names}
     else:
         commands = {f"/impedance/{limb}/command": desc.limbs[limb] for limb in LIMBS}
     if not answer_limbs:  # the node's answers: a limb's commands or the IK's solutions
