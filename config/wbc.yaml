@@ -7,6 +7,7 @@
     backend: daqp                # daqp (measured fastest, docs/wbc.md) | proxsuite | qpsolvers:<solver>
     hierarchy: daqp              # daqp: one DAQP hierarchical call (with alpha_1 = 1) | cascade: one QP per level
     posture_beta: 1.0            # the paper's beta_2: 1 = pure postural; lower mixes in minimum effort
+    posture_beta_ramp_s: 0.5     # a change of posture_beta is ramped in over this robot time (0: a step)
     swing_foot: none             # none = double support; l_sole / r_sole: that foot is a task, the other the stance
     alpha_1: 0.5                 # velocity allocation: level 1 gets 50 % of the velocity limits (Table I)
     seed_timeout_s: 1.0          # wait this long for the limbs' setpoints before seeding from /joint_states

@@ -117,20 +117,21 @@ def test_beta_switch_lowers_gravity_torques_while_wrists_and_com_hold(demo):
     before, after = s["tau_gravity_norm_before_Nm"], s["tau_gravity_norm_after_Nm"]
     assert after <= 0.90 * before, (before, after)  # measured 6.61 -> 5.86 N m (-11 %)
     m = _marks(series)
-    # README: the IK holds the wrists and the CoM within 0.025 mm through the switch (measured 0.004-0.008 mm in
-    # this shortened run, 0.007-0.021 mm in full demos)
+    # README: the IK holds the wrists and the CoM within 0.005 mm through the switch, ramped over
+    # posture_beta_ramp_s = 0.5 s (measured 0.0006 mm in this shortened run; a step left 0.02-0.037 mm, with the
+    # joints at their velocity limits: docs/wbc.md)
     for task in ("l_wrist", "r_wrist", "com"):
         err = _errors_mm(series, task, m["beta"], m["beta_settled"])
-        assert len(err) > 20 and err.max() < 0.025, (task, err.max())
-    # in the simulation (ground truth) too: the posture changes, the wrists and the CoM stay, within 0.5 mm here
-    # (measured 0.27-0.35 mm in four runs of this shortened scenario: after a 1 s stand the compliant robot still
-    # settles; 0.02-0.09 mm in full demos, docs/demo.md)
+        assert len(err) > 20 and err.max() < 0.005, (task, err.max())
+    # in the simulation (ground truth) too: the posture changes, the wrists and the CoM stay, within 0.25 mm here
+    # (measured 0.06 mm with the ramp; a step shook the compliant robot by 0.27-0.50 mm in this shortened scenario,
+    # whose 1 s stand leaves it still settling)
     js, odom = series["joint_states"], series["odom"]
     picks = odom[[np.searchsorted(odom[:, 0], m["beta"] - 0.05), np.searchsorted(odom[:, 0], m["beta_settled"]) - 1]]
     frames = frame_positions(js, picks, frames=("l_wrist", "r_wrist"))
     truth = ground_truth_series(js, picks, period_s=0.0)
     for name, p in list(frames.items()) + [("com", truth["com"])]:
-        assert np.linalg.norm(p[1] - p[0]) < 0.5e-3, (name, p[1] - p[0])
+        assert np.linalg.norm(p[1] - p[0]) < 0.25e-3, (name, p[1] - p[0])
     assert truth["tau_g_norm"][1] < 0.9 * truth["tau_g_norm"][0]
 
 

@@ -58,6 +58,7 @@ from coman_ros.throttle import ThrottledLogger
 from coman_wbc.base_estimation import BaseEstimator
 from coman_wbc.ik import WholeBodyIK
 from coman_wbc.integrator import tick_span
+from coman_wbc.ramp import LinearRamp
 from coman_wbc.reference_filter import PointReferenceFilter, PoseReferenceFilter, TaskReferences
 
 CARTESIAN_TOPICS = ("l_wrist", "r_wrist", "l_sole", "r_sole")
@@ -237,7 +238,7 @@ class WbcNode(LifecycleNode):
             self._parameter_events = None
         self.joint_states_input = None
         self.references.clear()
-        for name in ("ik", "estimator"):
+        for name in ("ik", "estimator", "posture_beta"):
             if hasattr(self, name):
                 delattr(self, name)
 
@@ -245,6 +246,7 @@ class WbcNode(LifecycleNode):
         p = self._param
         self.ik = WholeBodyIK.from_yaml(p("stack_file") or None, backend=p("backend"), hierarchy=p("hierarchy"))
         self.estimator = BaseEstimator(build_pinocchio_model())
+        self.posture_beta = LinearRamp(p("posture_beta"))  # the beta applied; set at the seed, ramped when changed
         self.dt = 1.0 / p("rate")
 
         qos = QoSProfile(depth=1)
@@ -333,6 +335,9 @@ class WbcNode(LifecycleNode):
                 choices=("daqp", "cascade"), read_only=True)
         declare(self, "posture_beta", 1.0, "beta_2: 1 = pure postural, lower mixes in minimum effort",
                 low=0.0, high=1.0)
+        declare(self, "posture_beta_ramp_s", 0.5, "a change of posture_beta while running reaches the last level "
+                "linearly over this robot time (0: a step, every joint at its velocity limit; coman_wbc.ramp) [s]",
+                low=0.0, high=10.0)
         declare(self, "swing_foot", "none", "none = double support; l_sole/r_sole: that foot is a task",
                 choices=SWING_CHOICES)
         declare(self, "alpha_1", 0.5, "velocity allocation: share of the velocity limits of level 1",
@@ -378,7 +383,9 @@ class WbcNode(LifecycleNode):
             for f in self.filters.values():
                 f.set_dt(self.dt)
         elif name == "posture_beta":
-            ik.set_posture_beta(float(value))
+            ramp_s = self._param("posture_beta_ramp_s") if self.active and self.started else 0.0
+            self.posture_beta.set_target(float(value), self.sim_time, ramp_s)
+            ik.set_posture_beta(self.posture_beta.value)
         elif name == "alpha_1":
             ik.constraint("velocity_limits").alpha = float(value)
         elif name == "swing_foot":
@@ -719,7 +726,8 @@ class WbcNode(LifecycleNode):
             self.ik.set_active(task, active)
         for task in LEVEL_ONE:
             self.ik.set_weight(task, self._param(f"{task}.weight"))
-        self.ik.set_posture_beta(self._param("posture_beta"))
+        self.posture_beta.reset(self._param("posture_beta"))
+        self.ik.set_posture_beta(self.posture_beta.value)
         self.ik.constraint("velocity_limits").alpha = self._param("alpha_1")
         self.ik.reset(q, hold=True)
         self._make_filters()
@@ -840,6 +848,8 @@ class WbcNode(LifecycleNode):
         t0 = time.perf_counter()
         ik = self.ik
         self._ramp_lower_level()
+        if self.posture_beta.moving:
+            ik.set_posture_beta(self.posture_beta.at(self.sim_time))
         for task, expiry in list(self.velocity_expiry.items()):
             if self.sim_time >= expiry:
                 f = self.filters[task]
