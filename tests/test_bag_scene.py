@@ -241,3 +241,37 @@ def test_scene_ticks_every_10ms_when_the_odometry_comes_steps_after_the_joint_st
     stamps = [msg.transforms[0].header.stamp.sec * 1_000_000_000 + msg.transforms[0].header.stamp.nanosec
               for _, _, msg in read_messages(tmp_path / "b", topics={"/tf"})]
     assert stamps == [k * TF_PERIOD_NS for k in range(11)]
+
+
+def test_a_late_tick_shows_the_target_of_its_stamp_not_a_newer_one(tmp_path):
+    """The states wait for their odometry: on a loaded recorder a tick may be written after references of later
+    stamps arrived (a demo bag showed at 13.58 s a CoM target stamped 13.656 s). Each tick shows, per task, the
+    newest reference stamped at or before it."""
+    bag = BagWriter(tmp_path / "b")
+    scene = RobotScene(bag)
+    js = JointStateEncoder(DESC.joint_names)
+    np.copyto(js.position, DESC.home)
+    odom = OdometryEncoder("world", "Waist")
+    odom.orientation[3] = 1.0
+    late = []  # odometry messages, delivered 30 steps late
+    for step in range(0, 201):
+        t_ns = step * 1_000_000
+        js.set_stamp(t_ns)
+        scene.on_message("/joint_states", js.data())
+        odom.set_stamp(t_ns)
+        late.append(odom.data())
+        if len(late) > 30:
+            scene.on_message("/ground_truth/odom", late.pop(0))
+        if step % 4 == 0:  # the IK's CoM target at 250 Hz, its x = its stamp [s], on time
+            scene.on_message("/cartesian/com/current_reference", _pose_stamped(t_ns, [step * 1e-3, 0.0, 0.5]))
+    for data in late:
+        scene.on_message("/ground_truth/odom", data)
+    bag.close()
+    k = TASKS.index("com")
+    shown = [(t, m.markers[k]) for _, t, m in read_messages(tmp_path / "b", topics={"/task_targets"})]
+    assert len(shown) >= 15  # (a tick writes its markers when a target changed: most of the 21)
+    for t, marker in shown:
+        assert marker.action == 0
+        stamp_s = marker.pose.position.x
+        # at or before the tick, and the newest such (the targets come every 4 ms)
+        assert t * 1e-9 - 0.004 - 1e-9 < stamp_s <= t * 1e-9 + 1e-9, (t, stamp_s)

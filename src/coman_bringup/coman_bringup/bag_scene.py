@@ -14,7 +14,9 @@ message it records to `RobotScene.on_message`, which writes into the same bag:
   moves 2 mm in 10 ms, while a TF per state (1 kHz) would add ~2.9 kB per step of robot time, more than all
   of /joint_states, and ten times the recorder's work.
 - /task_targets (visualization_msgs/MarkerArray): the IK's task targets (/cartesian/<task>/current_reference,
-  the filtered references it tracks) at the same ticks, whenever one arrived since the last message: a sphere
+  the filtered references it tracks) at the same ticks, whenever one changed since the last message: at a
+  tick's stamp each task shows its newest reference stamped at or before it (a tick may be written late, when
+  its state waited for its odometry: references of later stamps wait for their tick); a sphere
   for the CoM, a box for the wrists and soles (oriented as the target), in frame `ik_world`; a task without a
   reference for 0.2 s of robot time (the swing foot in double support, every task while the IK is down) is
   deleted.
@@ -44,6 +46,7 @@ TF_PERIOD_NS = 10_000_000  # a /tf every 10 ms of robot time (100 Hz)
 # how many steps /joint_states and /ground_truth/odom may arrive apart and still be paired: at the start of a
 # recording, as its subscriptions are matched one by one, a fresh clone's demo bag had them >8 steps apart
 REORDER_STEPS = 64
+MAX_WAITING_TARGETS = 512  # references waiting for their tick (the IK publishes five at 50 Hz: 2 s of them)
 TARGET_STALE_NS = 200_000_000  # a task target not refreshed for this long is deleted (IK: 50 Hz)
 WORLD, IK_WORLD, BASE = "world", "ik_world", "Waist"
 TF_TOPIC, TF_STATIC_TOPIC, TARGETS_TOPIC = "/tf", "/tf_static", "/task_targets"
@@ -344,7 +347,10 @@ class RobotScene:
         self._last_state = None  # (base, joints) of the last TF
         self._targets = np.zeros((len(TASKS), 7))
         self._targets[:, 6] = 1.0
-        self._target_ns = np.full(len(TASKS), -1, dtype=np.int64)  # stamp of each task's latest reference
+        self._target_ns = np.full(len(TASKS), -1, dtype=np.int64)  # stamp of each task's shown reference
+        # references received and not shown yet, as received (task index, stamp, pose): each is shown from the
+        # first tick at or after its stamp
+        self._future_targets: list[tuple[int, int, np.ndarray]] = []
         self._new_target = False
         self._shown = np.zeros(len(TASKS), dtype=bool)
         self.ik_world: np.ndarray | None = None
@@ -373,6 +379,7 @@ class RobotScene:
             if self._last_tf_ns is not None and stamp < self._last_tf_ns:
                 self._last_tf_ns = None  # the robot's clock went back (a restarted bridge): start again
                 self._target_ns[:] = -1
+                self._future_targets.clear()
                 self._pending.clear()
             if self._last_tf_ns is None or stamp >= (self._last_tf_ns // TF_PERIOD_NS + 1) * TF_PERIOD_NS:
                 self._pending[stamp] = bytes(data)
@@ -395,9 +402,14 @@ class RobotScene:
             if frame_id != WORLD:
                 return
             k = TASKS.index(REFERENCE_TOPICS[topic])
-            self._targets[k] = pose
-            self._target_ns[k] = stamp
-            self._new_target = True
+            self._future_targets.append((k, stamp, pose))
+            if len(self._future_targets) > MAX_WAITING_TARGETS:  # (no ticks: show the oldest rather than grow)
+                self._show_target(*self._future_targets.pop(0))
+
+    def _show_target(self, k: int, stamp: int, pose: np.ndarray) -> None:
+        self._targets[k] = pose
+        self._target_ns[k] = stamp
+        self._new_target = True
 
     def _try_tick(self) -> None:
         ready = [t for t in self._pending if t in self._odom]
@@ -430,6 +442,12 @@ class RobotScene:
         self._tick_targets(stamp)
 
     def _tick_targets(self, stamp: int) -> None:
+        if self._future_targets:
+            due = [ref for ref in self._future_targets if ref[1] <= stamp]
+            if due:
+                for ref in due:  # (in the order received)
+                    self._show_target(*ref)
+                self._future_targets = [ref for ref in self._future_targets if ref[1] > stamp]
         active = (self._target_ns >= 0) & (self._target_ns >= stamp - TARGET_STALE_NS)
         if not (self._new_target or (active != self._shown).any()):
             return
