@@ -104,6 +104,11 @@ def test_killed_arm_goes_on_damping_within_20ms_and_restart_resumes_without_torq
     cmd_t, cmd_q, cmd_tau = limb_series(recorder, "right_arm")
     new = cmd_t > restart_at
     assert new.any(), "the restarted arm node never commanded"
+    # robot time goes on while the new process starts (lockstep waits for live limbs only): the checks below
+    # need 0.5 s of its commands
+    assert wait_sim_time(recorder, graph, cmd_t[np.flatnonzero(new)[0]] + 0.6, timeout_s=120.0)
+    cmd_t, cmd_q, cmd_tau = limb_series(recorder, "right_arm")
+    new = cmd_t > restart_at
     first = np.flatnonzero(new)[0]
     t, q, qdot, tau = joint_series(recorder)
     # bumpless: the restarted node holds the posture it measured in its first joint state, some stamp between the
