@@ -10,6 +10,7 @@ from __future__ import annotations
 import os
 import signal
 import subprocess
+import sys
 import time
 
 import pytest
@@ -114,9 +115,53 @@ def test_the_launch_graph_has_unique_names_and_stops_cleanly_on_a_signal_to_its_
         try:
             proc.wait(timeout=max(0.0, remaining))
         except subprocess.TimeoutExpired:
-            pytest.fail(f"{name} still running {STOP_WITHIN_S} s after {signal.Signals(signum).name}")
+            proc.send_signal(signal.SIGUSR1)  # coman_ros.run: faulthandler prints every thread's stack to its log
+            time.sleep(1.0)
+            stacks = (log_dir / f"{name}.log").read_text(errors="replace")[-6000:]
+            pytest.fail(f"{name} still running {STOP_WITHIN_S} s after {signal.Signals(signum).name}; its log and "
+                        f"stacks:\n{stacks}")
     for name, proc in procs.items():
         output = (log_dir / f"{name}.log").read_text(errors="replace")
         assert proc.returncode == 0, f"{name} exited {proc.returncode}:\n{output[-3000:]}"
         bad = [line for line in output.splitlines() if any(b in line for b in BAD_OUTPUT)]
         assert not bad, f"{name}: {bad[:5]}\n{output[-3000:]}"
+
+
+STUCK_NODE = """
+import time
+from rclpy.node import Node
+from coman_ros.run import run_node
+
+class Stuck(Node):
+    def __init__(self):
+        super().__init__("stuck_teardown")
+        print("ready", flush=True)
+
+    def destroy_node(self):
+        time.sleep(30.0)  # as rcl's node finalisation once stayed (coman_ros.run)
+
+run_node(Stuck)
+"""
+
+
+def test_a_teardown_stuck_in_destroy_node_still_ends_the_process_in_time_with_status_0(domain_id, tmp_path):
+    """coman_ros.run bounds the DDS part of the teardown: past TEARDOWN_LIMIT_S it says where it was and ends."""
+    from coman_ros.run import TEARDOWN_LIMIT_S
+
+    env = graph_env(domain_id, tmp_path / "ros_logs")
+    proc = subprocess.Popen([sys.executable, "-c", STUCK_NODE], env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
+    try:
+        assert proc.stdout.readline().strip() == "ready"
+        sent = time.monotonic()
+        proc.send_signal(signal.SIGINT)
+        output, _ = proc.communicate(timeout=15.0)
+        took = time.monotonic() - sent
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 0, output
+    assert TEARDOWN_LIMIT_S <= took < STOP_WITHIN_S + 0.5, took
+    assert "still in destroy_node of /stuck_teardown" in output, output
+    assert not [line for line in output.splitlines() if any(b in line for b in BAD_OUTPUT)], output

@@ -11,10 +11,14 @@ is closed and destroyed in order. A second signal while closing is ignored the s
 doing, without stopping it.
 
 Exit: once the node is destroyed and rclpy shut down (which flushes the ROS log file), the process ends with
-os._exit: the interpreter's own teardown (freeing MuJoCo, pinocchio and numpy objects one by one) took 1-2 s on
-these loaded machines, longer than the 2 s a launch gives a node before it escalates, and it is where nanobind
-printed "leaked" lines for objects the node still held. Nothing is left for it to do: the node's `close()` has
-released what the node started (the video process, the viewer).
+os._exit. The DDS part of the teardown is bounded (TEARDOWN_LIMIT_S): on these machines a limb's `destroy_node`
+once stayed in rcl's node finalisation for over 3 s while the rest of the graph stopped at the same time
+(test_process_signals: twice in ~90 runs under load, its stack by faulthandler); past the limit a warning says
+where it was and the process ends all the same, with the status it would have had (its DDS peers then drop it at
+the end of their lease, as after a kill). Why os._exit at all: the interpreter's own teardown (freeing MuJoCo,
+pinocchio and numpy objects one by one) took 1-2 s on these loaded machines, and it is where nanobind printed
+"leaked" lines for objects the node still held. Nothing is left for it to do: the node's `close()` has released
+what the node started (the video process, the viewer).
 """
 from __future__ import annotations
 
@@ -23,6 +27,8 @@ import gc
 import os
 import signal
 import sys
+import threading
+import time
 from typing import Callable, NoReturn
 
 import rclpy
@@ -30,6 +36,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+TEARDOWN_LIMIT_S = 1.5  # within the 2 s tests/test_process_signals.py gives a node (launch: 5 s before SIGTERM)
 
 
 class StopRequest:
@@ -88,6 +95,7 @@ def run_node(factory: Callable[[], "rclpy.node.Node"], args=None,
     faulthandler.register(signal.SIGUSR1, all_threads=True)  # `kill -USR1 <pid>`: a stuck node's stacks, to stderr
     rclpy.init(args=sys.argv if args is None else args, signal_handler_options=SignalHandlerOptions.NO)
     node = executor = None
+    stopped = False  # the loop ended as asked (a stop request, an external shutdown): status 0
     try:
         node = factory()
         executor = make_executor()
@@ -96,8 +104,9 @@ def run_node(factory: Callable[[], "rclpy.node.Node"], args=None,
         gc.collect()
         gc.freeze()  # start-up objects never need collecting again: shorter GC pauses in the loop
         (loop or spin_until_stopped)(node, executor, stop)
+        stopped = True
     except ExternalShutdownException:
-        pass
+        stopped = True
     except SystemExit:
         raise
     except Exception:
@@ -105,17 +114,39 @@ def run_node(factory: Callable[[], "rclpy.node.Node"], args=None,
             raise
         # the context was shut down in the middle of a callback, whose publish then failed ("publisher's
         # context is invalid"): that is the stop it asked for, not a crash
+        stopped = True
     finally:
         if node is not None:
             close = getattr(node, "close", None)
             if close is not None:
-                close()
+                close()  # (not bounded: the node's own work, e.g. a video's last frames)
+        phase = ["executor shutdown"]
+        _TeardownLimit(phase, status=0 if stopped else 1).start()
         if executor is not None:
             executor.shutdown()
         if node is not None:
             for member in getattr(node, "nodes", (node,)):
+                phase[0] = f"destroy_node of {member.get_fully_qualified_name()}"
                 member.destroy_node()
+        phase[0] = "rclpy shutdown"
         rclpy.try_shutdown()
     sys.stdout.flush()
     sys.stderr.flush()
     os._exit(0)
+
+
+class _TeardownLimit(threading.Thread):
+    """Ends the process `TEARDOWN_LIMIT_S` after the teardown began, if it has not ended it by then (module doc);
+    `phase[0]` names the step it is in."""
+
+    def __init__(self, phase: list, status: int):
+        super().__init__(name="teardown_limit", daemon=True)
+        self.phase, self.status = phase, status
+
+    def run(self) -> None:
+        time.sleep(TEARDOWN_LIMIT_S)
+        sys.stderr.write(f"[WARN] [{time.time():.9f}] [coman_ros.run]: the node's teardown is still in "
+                         f"{self.phase[0]} after {TEARDOWN_LIMIT_S:g} s: ending the process without it (its DDS "
+                         "peers drop it at the end of their lease)\n")
+        sys.stderr.flush()
+        os._exit(self.status)
