@@ -337,6 +337,11 @@ class StandbyWatch:
                 if result is not None and result.current_state.label == "inactive":
                     self.ready_wall = now
                     return
+                if result is not None and result.current_state.label == "active":
+                    # (no standby was ready at the kill: the supervisor started this one as the active IK; the
+                    # standby to time is the next one)
+                    self.known.add(self._name)
+                    self._name = None
         if self._name is None:
             self._name = next((n for n in self.pair.processes() if n not in self.known), None)
         if self._name is not None and self.pair.client(self._name).service_is_ready():

@@ -63,7 +63,9 @@ from coman_bringup.env import ik_transport_env
 from coman_bringup.zygote import ForkedProcess, Zygote, ZygoteError
 
 NS = 1_000_000_000
-STATE_ANSWER_S = 2.0  # [wall] a get_state asked again after this long without an answer (one can be lost)
+# [wall] a get_state asked again after this long without an answer: one can be lost ("failed to send response
+# (timeout)": the new IK's response writer had not matched the supervisor's reader yet); asking is idempotent
+STATE_ANSWER_S = 0.5
 STANDBY_START_AFTER_S = 2.0  # [wall] start the next standby even if the new active IK has not published yet
 STARTING, STANDBY, ACTIVATING, ACTIVE = "starting", "standby", "activating", "active"
 

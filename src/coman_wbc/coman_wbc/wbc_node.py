@@ -383,8 +383,16 @@ class WbcNode(LifecycleNode):
             for f in self.filters.values():
                 f.set_dt(self.dt)
         elif name == "posture_beta":
-            ramp_s = self._param("posture_beta_ramp_s") if self.active and self.started else 0.0
-            self.posture_beta.set_target(float(value), self.sim_time, ramp_s)
+            # ramped on the robot's clock from the last tick (the stamp of the last solution) or, on a standby, from
+            # the stamp of the active IK's newest solution it followed: the same ramp as the active one's, so a
+            # takeover mid-ramp continues it
+            followed = getattr(self, "_followed_solution", None)
+            if self.active and self.started:
+                self.posture_beta.set_target(float(value), self.last_tick_time, self._param("posture_beta_ramp_s"))
+            elif not self.active and followed is not None:
+                self.posture_beta.set_target(float(value), followed[0], self._param("posture_beta_ramp_s"))
+            else:
+                self.posture_beta.reset(float(value))
             ik.set_posture_beta(self.posture_beta.value)
         elif name == "alpha_1":
             ik.constraint("velocity_limits").alpha = float(value)
@@ -598,7 +606,7 @@ class WbcNode(LifecycleNode):
         whose q_d `joints` is) carries its motion and the latest references over, and ticks at once."""
         if self.imu_quat is None:
             self.get_logger().warning("no IMU data: assuming the pelvis is level")
-        self._seed(joints, self.imu_quat)
+        self._seed(joints, self.imu_quat, takeover_stamp=None if takeover is None else takeover[0])
         for sampled in self._seed_inputs:
             self._sampler.unsubscribe(sampled)
         self._seed_inputs = []
@@ -697,6 +705,8 @@ class WbcNode(LifecycleNode):
         """A standby takes the parameters set online on the active IK (another /wbc* node) as its own."""
         if self.active or event.node == self.get_fully_qualified_name() or not event.node.startswith("/wbc"):
             return
+        if self.joint_states_input is not None:
+            self._follow()  # (the newest solution's stamp: when the active IK took the change, for posture_beta)
         changes = []
         for msg in list(event.new_parameters) + list(event.changed_parameters):
             if not self.has_parameter(msg.name) or self.describe_parameter(msg.name).read_only:
@@ -709,7 +719,7 @@ class WbcNode(LifecycleNode):
                 self.log.warn(f"mirror_{change.name}", f"{event.node}'s {change.name} = {change.value!r} not taken: "
                               f"{result.reason}")
 
-    def _seed(self, joints: np.ndarray, imu_quat) -> None:
+    def _seed(self, joints: np.ndarray, imu_quat, takeover_stamp: float | None = None) -> None:
         if imu_quat is None:
             R = np.eye(3)
             q = self.estimator.base_from_waist_orientation(joints, R, SOLES)
@@ -726,8 +736,9 @@ class WbcNode(LifecycleNode):
             self.ik.set_active(task, active)
         for task in LEVEL_ONE:
             self.ik.set_weight(task, self._param(f"{task}.weight"))
-        self.posture_beta.reset(self._param("posture_beta"))
-        self.ik.set_posture_beta(self.posture_beta.value)
+        if takeover_stamp is None or not self.posture_beta.moving:
+            self.posture_beta.reset(self._param("posture_beta"))
+        self.ik.set_posture_beta(self.posture_beta.at(takeover_stamp or 0.0))  # (a takeover: mid-ramp as the active)
         self.ik.constraint("velocity_limits").alpha = self._param("alpha_1")
         self.ik.reset(q, hold=True)
         self._make_filters()
