@@ -44,16 +44,17 @@ def test_a_killed_active_ik_is_replaced_by_the_standby_within_20ms_and_a_new_sta
     assert "/dev/shm/fastrtps" in Path(f"/proc/{graph.nodes['sim_bridge'].proc.pid}/maps").read_text()
     # a parameter set online on the active IK is the standby's too, and every later IK's: posture_beta there and
     # back (the cycles run at 1, as `coman fault-test`: at posture_beta < 1 the measured jump across a takeover is
-    # larger, up to 1-2e-4 rad after multi-tick gaps, docs/faults.md), and alpha_1, which stays
+    # larger, up to 1-2e-4 rad after multi-tick gaps, docs/faults.md), and velocity_timeout_s, which stays (a
+    # setting that changes nothing here: teleop_node streams at 50 Hz)
     setter = ParameterSetter(fault_run.rec.node, f"/{active}")
-    for name, value in (("posture_beta", 0.8), ("alpha_1", 0.6), ("posture_beta", 1.0)):
+    for name, value in (("posture_beta", 0.8), ("velocity_timeout_s", 0.12), ("posture_beta", 1.0)):
         assert setter.set(name, value) == (True, "")
         assert fault_run.rec.wait_for(lambda: _parameter(fault_run, standby, name) == value, 10.0), (name, value)
     fault_run.hold_for(1.5)  # (posture_beta ramps back over 0.5 s and the posture settles)
     rows = [failover_cycle(fault_run, pair, k, FailoverCycle()) for k in range(2)]
     for r in rows:
-        assert _parameter(fault_run, r["new_standby"], "alpha_1") == 0.6, r["new_standby"]
-    assert _parameter(fault_run, rows[-1]["took_over"], "alpha_1") == 0.6
+        assert _parameter(fault_run, r["new_standby"], "velocity_timeout_s") == 0.12, r["new_standby"]
+    assert _parameter(fault_run, rows[-1]["took_over"], "velocity_timeout_s") == 0.12
     assert _parameter(fault_run, rows[-1]["took_over"], "posture_beta") == 1.0
     for r in rows:
         print(r)
