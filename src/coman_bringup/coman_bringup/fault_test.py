@@ -1202,7 +1202,9 @@ def run_fault_test(args) -> int:
     print("coman fault-test: results")
     print("\n".join(rows))
     print(f"  summary: {run_dir / 'fault_summary.json'}; plots: {', '.join(p.name for p in plots)}")
-    failed = [r for r in rows if r.rstrip().endswith("FAIL")] + [r for r in rows if "error" in r.lower()]
+    # a target missed, or a part that failed or measured nothing (not a row that merely names a task error)
+    failed = ([r for r in rows if r.rstrip().endswith(("FAIL", "no cycle completed"))]
+              + [k for k, v in results.items() if isinstance(v, dict) and v.get("error")])
     return 1 if failed else 0
 
 
