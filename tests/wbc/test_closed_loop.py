@@ -123,3 +123,8 @@ def test_linear_ramp_moves_from_where_it_is_and_a_zero_span_steps():
     assert ramp.at(2.75) == 0.875 and ramp.at(10.0) == 1.0 and not ramp.moving
     ramp.set_target(0.2, 10.0, 0.0)
     assert ramp.value == 0.2 and not ramp.moving
+    # a standby mirrors the changes without ticking: a change mid-ramp starts from the ramp's value at its time
+    mirror = LinearRamp(1.0)
+    mirror.set_target(0.8, 0.0, 0.5)
+    mirror.set_target(1.0, 0.25, 0.5)  # (no `at` between)
+    assert mirror.at(0.25) == 0.9 and mirror.at(0.5) == 0.95 and mirror.at(0.75) == 1.0

@@ -23,11 +23,12 @@ class LinearRamp:
         self._duration = 0.0
 
     def set_target(self, target: float, t: float, duration_s: float) -> None:
-        """From the present value at time `t` to `target` at `t + duration_s` (at once if duration_s <= 0)."""
+        """From the value at time `t` (mid-ramp: the ramp's value then, whether or not `at` was called since: a
+        standby IK mirrors the ramp without ticking) to `target` at `t + duration_s` (at once if duration_s <= 0)."""
         if duration_s <= 0.0:
             self.reset(target)
             return
-        self._start, self.target = self.value, float(target)
+        self._start, self.target = self.at(t), float(target)
         self._t0, self._duration = float(t), float(duration_s)
 
     @property
