@@ -217,27 +217,35 @@ def test_scene_writes_tf_at_100_hz_equal_to_forward_kinematics_and_the_targets(t
     assert ik.header.frame_id == "world"
 
 
-def test_scene_ticks_every_10ms_when_the_odometry_comes_steps_after_the_joint_states(tmp_path):
-    """On a loaded machine a step's /ground_truth/odom can reach the recorder after the next steps' joint states:
-    each TF still comes from the state at its tick (the states wait for their odometry), one per 10 ms."""
-    bag = BagWriter(tmp_path / "b")
+def _feed_with_late_odometry(path, steps: int, late_steps: int, each_step=None) -> None:
+    """A bag of `steps` 1 kHz joint states of the home posture whose odometry reaches the scene `late_steps` steps
+    late; `each_step(scene, step)` may add messages after each step's joint state."""
+    bag = BagWriter(path)
     scene = RobotScene(bag)
     js = JointStateEncoder(DESC.joint_names)
     np.copyto(js.position, DESC.home)
     odom = OdometryEncoder("world", "Waist")
     odom.orientation[3] = 1.0
-    late = []  # odometry messages, delivered three steps late
-    for step in range(0, 101):
+    late = []
+    for step in range(steps):
         t_ns = step * 1_000_000
         js.set_stamp(t_ns)
         scene.on_message("/joint_states", js.data())
         odom.set_stamp(t_ns)
         late.append(odom.data())
-        if len(late) > 3:
+        if len(late) > late_steps:
             scene.on_message("/ground_truth/odom", late.pop(0))
+        if each_step is not None:
+            each_step(scene, step)
     for data in late:
         scene.on_message("/ground_truth/odom", data)
     bag.close()
+
+
+def test_scene_ticks_every_10ms_when_the_odometry_comes_steps_after_the_joint_states(tmp_path):
+    """On a loaded machine a step's /ground_truth/odom can reach the recorder after the next steps' joint states:
+    each TF still comes from the state at its tick (the states wait for their odometry), one per 10 ms."""
+    _feed_with_late_odometry(tmp_path / "b", steps=101, late_steps=3)
     stamps = [msg.transforms[0].header.stamp.sec * 1_000_000_000 + msg.transforms[0].header.stamp.nanosec
               for _, _, msg in read_messages(tmp_path / "b", topics={"/tf"})]
     assert stamps == [k * TF_PERIOD_NS for k in range(11)]
@@ -247,26 +255,11 @@ def test_a_late_tick_shows_the_target_of_its_stamp_not_a_newer_one(tmp_path):
     """The states wait for their odometry: on a loaded recorder a tick may be written after references of later
     stamps arrived (a demo bag showed at 13.58 s a CoM target stamped 13.656 s). Each tick shows, per task, the
     newest reference stamped at or before it."""
-    bag = BagWriter(tmp_path / "b")
-    scene = RobotScene(bag)
-    js = JointStateEncoder(DESC.joint_names)
-    np.copyto(js.position, DESC.home)
-    odom = OdometryEncoder("world", "Waist")
-    odom.orientation[3] = 1.0
-    late = []  # odometry messages, delivered 30 steps late
-    for step in range(0, 201):
-        t_ns = step * 1_000_000
-        js.set_stamp(t_ns)
-        scene.on_message("/joint_states", js.data())
-        odom.set_stamp(t_ns)
-        late.append(odom.data())
-        if len(late) > 30:
-            scene.on_message("/ground_truth/odom", late.pop(0))
-        if step % 4 == 0:  # the IK's CoM target at 250 Hz, its x = its stamp [s], on time
-            scene.on_message("/cartesian/com/current_reference", _pose_stamped(t_ns, [step * 1e-3, 0.0, 0.5]))
-    for data in late:
-        scene.on_message("/ground_truth/odom", data)
-    bag.close()
+    def com_target(scene, step):  # the IK's CoM target at 250 Hz, its x = its stamp [s], on time
+        if step % 4 == 0:
+            scene.on_message("/cartesian/com/current_reference", _pose_stamped(step * 1_000_000, [step * 1e-3, 0, 0.5]))
+
+    _feed_with_late_odometry(tmp_path / "b", steps=201, late_steps=30, each_step=com_target)
     k = TASKS.index("com")
     shown = [(t, m.markers[k]) for _, t, m in read_messages(tmp_path / "b", topics={"/task_targets"})]
     assert len(shown) >= 15  # (a tick writes its markers when a target changed: most of the 21)

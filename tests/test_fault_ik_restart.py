@@ -24,9 +24,12 @@ def test_ik_kill_and_restart_cycles_keep_the_robot_standing_and_resume_without_a
         assert row["pelvis_drop_mm"] < 10.0
         # the restarted IK seeds from the setpoints the limbs held and ramps its last level in
         assert row["restart_jump_rad"] < 1e-3
-        # it really was down: no solution stamped between the kill and the restart (held at least dead_s)
+        # it really was down: no solution written between the kill and the restart (held at least dead_s)
         assert restart - kill >= cycle.dead_s
-        assert not np.any((stamps > kill + 0.01) & (stamps < restart))
+        # (by the DDS source timestamps, one clock with the kill's: a solution the killed IK wrote before its kill
+        # can carry a stamp past the kill's robot time, which is the recorder's newest state and lags)
+        written = np.array(fault_run.rec.solution_sources[:len(stamps)])
+        assert not np.any((written > row["killed_epoch"]) & (written < row["restart_epoch"]))
         # the down time runs to the restarted IK's first solution, measured here from the recorded stamps: not
         # its newest one when the fault test's wait returned, and no earlier than the new process was started
         first_new = stamps[stamps > restart].min()

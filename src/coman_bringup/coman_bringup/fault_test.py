@@ -178,6 +178,7 @@ def ik_restart_cycle(run: FaultRun, k: int, cfg: IkCycle) -> dict:
     z0 = run.pelvis_z()
     at_kill = rec.counts()
     run.dead_ok.add("wbc")
+    killed_epoch = time.time()  # (the DDS source timestamps' clock: which solutions were written while it was down)
     graph.nodes["wbc"].kill()
     run.event(f"cycle {k + 1}: kill -9 wbc", mark=f"kill_{k}")
     t_kill = run.marks[f"kill_{k}"]  # the kill's robot time, as the event says (run.now may have moved on)
@@ -189,6 +190,7 @@ def ik_restart_cycle(run: FaultRun, k: int, cfg: IkCycle) -> dict:
     def to_epoch(t_monotonic):
         return epoch + (t_monotonic - mono)
 
+    restart_epoch = time.time()
     node = graph.restart("wbc")
     run.dead_ok.discard("wbc")
     run.event(f"cycle {k + 1}: restart wbc", mark=f"restart_{k}")
@@ -215,6 +217,7 @@ def ik_restart_cycle(run: FaultRun, k: int, cfg: IkCycle) -> dict:
         "restart_jump_rad": float(np.abs(first[1:] - held).max()),
         "ik_startup_s": startup,
         "ik_down_s": t_first - t_kill,
+        "killed_epoch": killed_epoch, "restart_epoch": restart_epoch,
         "r_wrist_task_error_mm": 1e3 * float(np.linalg.norm(late[:, 1:4], axis=1).max()) if len(late) else np.nan,
         "r_arm_tracking_mrad": 1e3 * tracking,
         **startup_phases(node.log_path, epoch, to_epoch(node.started_at), to_epoch(rec.solution_arrivals[n_before])),
@@ -695,6 +698,7 @@ def link_cut(run: FaultRun, link, cut_s: float, k: int, robot_time: bool = True)
     t_cut = run.now
     held = run.held_setpoints()
     link.cut("ik")
+    system_cut = time.time()  # (the DDS source timestamps' clock: the IK's namespace shares this machine's)
     run.event(f"link to the IK host down for {cut_s:g} s (wall{' and robot time' if robot_time else ''})",
               mark=f"cut_{k}")
     wall_cut = time.monotonic()
@@ -724,8 +728,11 @@ def link_cut(run: FaultRun, link, cut_s: float, k: int, robot_time: bool = True)
     last_before = at_cut["solution"] - 1  # the last solution received before the cut, and all after it
     stamps = rec.array("solution")[last_before:, 0]
     arrivals = np.array(rec.solution_arrivals[last_before:])
-    # (in its first 0.2 s the recorder may still be handling what was delivered before the cut)
-    during = arrivals[(arrivals > wall_cut + 0.2) & (arrivals < wall_up)]
+    sources = np.array(rec.solution_sources[last_before:len(rec.solution_arrivals)])
+    # a leak: written once the link was down and received before it came up (by the time the recorder's callback
+    # ran, a solution written before the cut can be handled 0.2 s or more into it on these cores)
+    n = min(len(arrivals), len(sources))
+    during = arrivals[:n][(sources[:n] > system_cut) & (arrivals[:n] < wall_up)]
     errors = rec.array("error_r_wrist")
     late = errors[(errors[:, 0] >= first[0] + 0.5) & (errors[:, 0] <= first[0] + 1.0)]
     return {"cut_s": cut_s, "cut_wall_s": wall_up - wall_cut,
