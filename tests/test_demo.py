@@ -352,7 +352,12 @@ def test_demo_bag_shows_the_robot_in_3d_one_tf_tree_its_forward_kinematics_and_t
                     offsets[task].append(float(np.linalg.norm(target - frame[task])))
     for task in ("com", "l_wrist", "r_wrist"):
         assert shown[task], task
-        assert not [t for t in shown[task] if m["kill"] + 0.25 < t < m["restart"]], task  # the IK is down
+        # the IK is down: its marker goes TARGET_STALE_NS after the killed IK's last reference (stamped up to ~0.1 s
+        # after the kill's mark, which is the recorder's newest state and lags) and stays away until the restart
+        last = max(r for r, _ in refs[task] if r * 1e-9 < m["restart"]) * 1e-9
+        assert last < m["kill"] + 0.25, (task, last, m["kill"])
+        gone = last + (TARGET_STALE_NS + 2 * TF_PERIOD_NS) * 1e-9
+        assert not [t for t in shown[task] if gone < t < m["restart"]], (task, last)
         assert len(offsets[task]) > 20 and np.median(offsets[task]) < 3e-3, (task, np.median(offsets[task]))
     assert any(m["lifted"] <= t <= m["down"] for t in shown["l_sole"])
     # the swing foot's marker only around the swing: the IK publishes its reference while it is the swing foot
