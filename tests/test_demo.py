@@ -178,9 +178,14 @@ def test_demo_bag_reads_back_with_every_topic_and_its_messages(demo):
     sim = s["sim_time_s"]
     assert abs(info["end_s"] - sim) < 0.5
     steps = sim * 1000.0
-    # (the five limbs in one process: one /impedance/command per step)
+    # (the five limbs in one process: one /impedance/command per step) from the recorder's first message of the
+    # topic: it subscribes as it discovers them, and the lockstep robot may have taken its first few hundred steps
+    # by then (a fresh clone's bag began at 0.414 s)
     for topic in ["/joint_states", "/ground_truth/odom", "/imu/data", COMMAND_TOPIC]:
-        assert 0.97 * steps <= topics[topic]["count"] <= steps + 200, (topic, topics[topic]["count"], steps)
+        first_s = next(iter(read_messages(demo.bag, topics={topic})))[1] * 1e-9
+        recorded = (sim - first_s) * 1000.0
+        assert first_s < 1.0 and 0.97 * recorded <= topics[topic]["count"] <= steps + 200, \
+            (topic, topics[topic]["count"], first_s, steps)
     # /clock: every 10 steps, and at 100 Hz of wall time while the bridge holds t = 0 for the limbs to answer
     assert 0.97 * sim * 100 <= topics["/clock"]["count"] <= sim * 100 + 1000
     # the IK's solutions: as many as the IK processes say they published (their /diagnostics tick counts, summed
