@@ -708,6 +708,7 @@ def link_cut(run: FaultRun, link, cut_s: float, k: int, robot_time: bool = True)
             raise DemoError(f"{', '.join(dead)} died during the cut")
         push(run.now)
         time.sleep(0.005)
+    wall_restore = time.monotonic()  # (before `ip link set up`: solutions may arrive while that command returns)
     link.restore("ik")
     wall_up, t_up, n_up = time.monotonic(), run.now, rec.count("solution")
     run.event("link up", mark=f"up_{k}")
@@ -729,10 +730,11 @@ def link_cut(run: FaultRun, link, cut_s: float, k: int, robot_time: bool = True)
     stamps = rec.array("solution")[last_before:, 0]
     arrivals = np.array(rec.solution_arrivals[last_before:])
     sources = np.array(rec.solution_sources[last_before:len(rec.solution_arrivals)])
-    # a leak: written once the link was down and received before it came up (by the time the recorder's callback
-    # ran, a solution written before the cut can be handled 0.2 s or more into it on these cores)
+    # a leak: written once the link was down and received before it was brought up again (by the time the
+    # recorder's callback ran, a solution written before the cut can be handled 0.2 s or more into it on these
+    # cores; one written during the cut is sent again as soon as the link is up, possibly before `ip` returns)
     n = min(len(arrivals), len(sources))
-    during = arrivals[:n][(sources[:n] > system_cut) & (arrivals[:n] < wall_up)]
+    during = arrivals[:n][(sources[:n] > system_cut) & (arrivals[:n] < wall_restore)]
     errors = rec.array("error_r_wrist")
     late = errors[(errors[:, 0] >= first[0] + 0.5) & (errors[:, 0] <= first[0] + 1.0)]
     return {"cut_s": cut_s, "cut_wall_s": wall_up - wall_cut,
