@@ -11,9 +11,10 @@ is closed and destroyed in order. A second signal while closing is ignored the s
 doing, without stopping it.
 
 Exit: once the node is destroyed and rclpy shut down (which flushes the ROS log file), the process ends with
-os._exit. The DDS part of the teardown is bounded (TEARDOWN_LIMIT_S): on these machines a limb's `destroy_node`
-once stayed in rcl's node finalisation for over 3 s while the rest of the graph stopped at the same time
-(test_process_signals: twice in ~90 runs under load, its stack by faulthandler); past the limit a warning says
+os._exit. The teardown is bounded (TEARDOWN_LIMIT_S from the loop's end; from the end of close() for a node
+whose close() has long work of its own, `long_close`): on these machines a limb's `destroy_node` once stayed in
+rcl's node finalisation for over 3 s, and the bridge's in a publisher's destroy, while the rest of the graph
+stopped at the same time (test_process_signals, stacks by faulthandler); past the limit a warning says
 where it was and the process ends all the same, with the status it would have had (its DDS peers then drop it at
 the end of their lease, as after a kill). Why os._exit at all: the interpreter's own teardown (freeing MuJoCo,
 pinocchio and numpy objects one by one) took 1-2 s on these loaded machines, and it is where nanobind printed
@@ -116,12 +117,19 @@ def run_node(factory: Callable[[], "rclpy.node.Node"], args=None,
         # context is invalid"): that is the stop it asked for, not a crash
         stopped = True
     finally:
+        phase = ["close"]
+        limit = _TeardownLimit(phase, status=0 if stopped else 1)
+        # bounded from the loop's end (close() destroys DDS entities too), unless the node says its close() has
+        # long work of its own to finish (a video's last frames, the viewer's thread): bounded after it then
+        if not getattr(node, "long_close", False):
+            limit.start()
         if node is not None:
             close = getattr(node, "close", None)
             if close is not None:
-                close()  # (not bounded: the node's own work, e.g. a video's last frames)
-        phase = ["executor shutdown"]
-        _TeardownLimit(phase, status=0 if stopped else 1).start()
+                close()
+        if not limit.is_alive():
+            limit.start()
+        phase[0] = "executor shutdown"
         if executor is not None:
             executor.shutdown()
         if node is not None:

@@ -574,6 +574,11 @@ class SimBridge(Node):
                 self._next_viewer_sync = now + VIEWER_PERIOD_S
 
     # ---- exit ----------------------------------------------------------------------------------------------
+    @property
+    def long_close(self) -> bool:
+        """close() has long work of its own (coman_ros.run bounds the teardown after it, not from the loop's end)."""
+        return self._video is not None or self._viewer is not None
+
     def close(self) -> None:
         wall = time.perf_counter() - self._wall_start if self._wall_start is not None else 0.0
         rtf = self.sim.time / wall if wall > 0 else math.nan
