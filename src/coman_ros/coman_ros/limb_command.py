@@ -17,6 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from coman_description import LIMBS
+from coman_description.joint_index import JointIndex
 
 COMMAND_TOPIC = "/impedance/command"
 # A reader's queue: an answer of each of up to one process per limb, for two steps (a late answer and the next).
@@ -32,7 +33,7 @@ class CommandLayouts:
 
     def __init__(self, description, capacity: int = 2 * len(LIMBS)):
         self._desc = description
-        self._slot = {name: k for k, name in enumerate(description.joint_names)}
+        self._index = JointIndex(description.joint_names)  # (the project's one name-to-slot check)
         self._limb_of = {name: limb for limb, joints in description.limbs.items() for name in joints}
         self._capacity = capacity
         self._known: dict[tuple[str, ...], tuple[tuple[str, ...], np.ndarray]] = {}
@@ -59,15 +60,10 @@ class CommandLayouts:
     def _check(self, names: tuple[str, ...]) -> tuple[tuple[str, ...], np.ndarray] | str:
         if not names:
             return "names no joint"
-        slots = np.empty(len(names), dtype=np.intp)
-        seen = set()
-        for k, name in enumerate(names):
-            if name in seen:
-                return f"joint {name!r} appears twice"
-            if name not in self._slot:
-                return f"unknown joint {name!r}"
-            seen.add(name)
-            slots[k] = self._slot[name]
+        slots = self._index.slots(names)  # (every name known: no slot is -1)
+        if isinstance(slots, str):
+            return slots
+        seen = set(names)
         limbs = tuple(limb for limb in LIMBS if any(self._limb_of[name] == limb for name in names))
         for limb in limbs:
             missing = [j for j in self._desc.limbs[limb] if j not in seen]
